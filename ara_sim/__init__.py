@@ -1,0 +1,14 @@
+"""ara-sim: the MuJoCo twin of the ARA robot (physics, magnets, camera, scenes, scenarios, CLI)."""
+
+from perception.errors import AraError
+
+
+class ConfigError(AraError):
+    """A scenario, scene or run parameter is unknown or out of range."""
+
+
+class OutputError(AraError):
+    """An output file cannot be written."""
+
+
+__all__ = ["AraError", "ConfigError", "OutputError"]

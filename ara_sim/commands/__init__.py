@@ -1,0 +1,1 @@
+"""Sub-commands of `ara-sim`, one module each, each with `register(subparsers)`."""

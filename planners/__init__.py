@@ -1,1 +1,1 @@
-"""Robot software: structure graph (Algorithm 4), route (Algorithm 5), free space (Algorithm 6), RRT."""
+"""Robot software: structure graph (Alg. 4), route (Alg. 5), free space (Alg. 6), RRT."""

@@ -1,0 +1,195 @@
+"""The member list the route planner works on: validated edges from a graph, tuples or a CSV.
+
+Not a thesis algorithm: the input side of Algorithm 5. Members are undirected edges between node
+ids with a positive, finite length in metres (or any consistent unit) and a `required` flag
+(members that must be walked; the others may be used to move between them). Parallel members
+are kept apart (a multigraph); self-loops, non-finite, zero and negative lengths are rejected with
+a `GraphError` naming the member.
+
+CSV layout (that of common postman data sets): a header naming `node1`, `node2` and a weight
+column `length` or `distance`, optionally `required` (0/1, true/false); other columns are ignored.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Hashable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+
+from planners.errors import GraphError
+
+_TRUE = {"1", "true", "yes", "y", "t"}
+_FALSE = {"0", "false", "no", "n", "f"}
+
+
+@dataclass(frozen=True)
+class EdgeList:
+    """Members of a (multi)graph as arrays; `nodes[u[k]]` and `nodes[v[k]]` are member k's ends.
+
+    u, v: shape (m,) node indices; length: shape (m,) positive lengths; required: shape (m,) bool.
+    """
+
+    nodes: tuple[Hashable, ...]
+    u: np.ndarray
+    v: np.ndarray
+    length: np.ndarray
+    required: np.ndarray
+
+    @property
+    def num_nodes(self) -> int:
+        return len(self.nodes)
+
+    @property
+    def num_members(self) -> int:
+        return int(self.u.shape[0])
+
+    def index(self) -> dict[Hashable, int]:
+        """Node id -> node index."""
+        return {n: i for i, n in enumerate(self.nodes)}
+
+    def to_networkx(self) -> nx.MultiGraph:
+        """A MultiGraph with edge keys = member indices and attributes `length`, `required`."""
+        g = nx.MultiGraph()
+        g.add_nodes_from(self.nodes)
+        for k in range(self.num_members):
+            g.add_edge(self.nodes[self.u[k]], self.nodes[self.v[k]], key=k,
+                       length=float(self.length[k]), required=bool(self.required[k]))
+        return g
+
+
+def edge_list(graph_or_edges: object, required: object = None) -> EdgeList:
+    """Validate members from a networkx graph, an object with a `.graph`, or (u, v, length[, req]).
+
+    `required`: None keeps each member's own flag (default True); otherwise a boolean sequence
+    with one entry per member in input order, or an iterable of (u, v) node pairs (every member
+    between such a pair is required, the rest are not).
+    """
+    rows = list(_rows(graph_or_edges))
+    if not rows:
+        raise GraphError("graph has no members")
+    index: dict[Hashable, int] = {}
+    u = np.empty(len(rows), np.int64)
+    v = np.empty(len(rows), np.int64)
+    length = np.empty(len(rows), float)
+    flags = np.empty(len(rows), bool)
+    for k, (a, b, w, req, where) in enumerate(rows):
+        if a == b:
+            raise GraphError(f"{where}: self-loop at node {a!r} is not a member between two nodes")
+        try:
+            w = float(w)
+        except (TypeError, ValueError):
+            raise GraphError(f"{where}: length {w!r} is not a number") from None
+        if not math.isfinite(w):
+            raise GraphError(f"{where}: length {w!r} is not finite")
+        if w <= 0.0:
+            raise GraphError(f"{where}: length {w!r} must be positive")
+        u[k] = index.setdefault(a, len(index))
+        v[k] = index.setdefault(b, len(index))
+        length[k] = w
+        flags[k] = req
+    nodes = tuple(index)
+    if required is not None:
+        flags = _required_mask(required, nodes, index, u, v)
+    return EdgeList(nodes, u, v, length, flags)
+
+
+def _required_mask(required: object, nodes: tuple, index: dict, u: np.ndarray,
+                   v: np.ndarray) -> np.ndarray:
+    items = list(required)  # type: ignore[call-overload]
+    if len(items) == len(u) and all(isinstance(x, bool | np.bool_) for x in items):
+        return np.asarray(items, bool)
+    pairs = set()
+    for item in items:
+        if not (isinstance(item, Sequence) and len(item) == 2):
+            raise GraphError(f"required: expected (u, v) node pairs or one bool per member, "
+                             f"got {item!r}")
+        a, b = item
+        if a not in index or b not in index:
+            raise GraphError(f"required member ({a!r}, {b!r}) is not in the graph")
+        pairs.add(frozenset((index[a], index[b])))
+    return np.array([frozenset((int(a), int(b))) in pairs for a, b in zip(u, v, strict=True)])
+
+
+def _rows(source: object) -> Iterable[tuple[Hashable, Hashable, object, bool, str]]:
+    graph = getattr(source, "graph", None)
+    if isinstance(graph, nx.Graph):
+        source = graph
+    if isinstance(source, nx.Graph):
+        data = source.edges(keys=True, data=True) if source.is_multigraph() else (
+            (a, b, None, d) for a, b, d in source.edges(data=True))
+        for a, b, key, d in data:
+            where = f"member ({a!r}, {b!r}" + (f", key {key!r})" if key is not None else ")")
+            if "length" in d:
+                w = d["length"]
+            elif "weight" in d:
+                w = d["weight"]
+            else:
+                raise GraphError(f"{where}: no 'length' attribute")
+            yield a, b, w, bool(d.get("required", True)), where
+        return
+    if isinstance(source, str | bytes | Path) or not isinstance(source, Iterable):
+        raise GraphError(f"expected a networkx graph or (u, v, length) tuples, got "
+                         f"{type(source).__name__}")
+    for k, row in enumerate(source):
+        if not isinstance(row, Sequence) or len(row) not in (3, 4):
+            raise GraphError(f"member {k}: expected (u, v, length[, required]), got {row!r}")
+        yield row[0], row[1], row[2], bool(row[3]) if len(row) == 4 else True, f"member {k}"
+
+
+def read_csv(path: str | Path) -> EdgeList:
+    """Read members from a CSV file (see the module docstring); raise GraphError on bad input."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GraphError(f"{path}: cannot read: {exc}") from None
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    if not lines:
+        raise GraphError(f"{path}: empty file (expected a header node1,node2,length)")
+    try:
+        table = list(csv.reader(lines, strict=True))
+    except csv.Error as exc:
+        raise GraphError(f"{path}: malformed CSV: {exc}") from None
+    header = [h.strip().lower() for h in table[0]]
+    weight = "length" if "length" in header else "distance" if "distance" in header else None
+    missing = [c for c in ("node1", "node2") if c not in header] + ([] if weight else
+                                                                  ["length or distance"])
+    if missing:
+        raise GraphError(f"{path}: header lacks column(s) {', '.join(missing)} "
+                         f"(found: {', '.join(header) or 'nothing'})")
+    col = {name: header.index(name) for name in ("node1", "node2", weight)}
+    req_col = header.index("required") if "required" in header else None
+    rows = []
+    for line_no, fields in enumerate(table[1:], start=2):
+        if len(fields) != len(header):
+            raise GraphError(f"{path}:{line_no}: {len(fields)} fields, header has {len(header)}")
+        a, b = fields[col["node1"]].strip(), fields[col["node2"]].strip()
+        if not a or not b:
+            raise GraphError(f"{path}:{line_no}: empty node name")
+        raw = fields[col[weight]].strip()
+        try:
+            w = float(raw)
+        except ValueError:
+            raise GraphError(f"{path}:{line_no}: {weight} {raw!r} is not a number") from None
+        if a == b:
+            raise GraphError(f"{path}:{line_no}: self-loop at node {a!r}")
+        if not math.isfinite(w) or w <= 0.0:
+            raise GraphError(f"{path}:{line_no}: {weight} {raw!r} must be positive and finite")
+        req = True
+        if req_col is not None:
+            flag = fields[req_col].strip().lower()
+            if flag not in _TRUE | _FALSE:
+                raise GraphError(f"{path}:{line_no}: required {fields[req_col]!r} is not 0 or 1")
+            req = flag in _TRUE
+        rows.append((a, b, w, req))
+    if not rows:
+        raise GraphError(f"{path}: header only, no members")
+    try:
+        return edge_list(rows)
+    except GraphError as exc:
+        raise GraphError(f"{path}: {exc}") from None

@@ -1,0 +1,178 @@
+"""The switching function of thesis section 3.1: S = S_pa * S_am * S_hc (Eq. 3.1-3.4).
+
+`switching_decision` takes a robot-frame cloud (z up, z = 0 on the surface the robot stands on)
+and returns one `SwitchDecision` with every input and intermediate value. It never raises on a
+bad cloud: the decision is then S = False with the reason.
+
+Departures from the thesis:
+
+- S_pa (Eq. 3.2) is "RANSAC found a plane that passes the acceptance of `planes.py`", so a cloud
+  of clutter gives S_pa False instead of whatever plane RANSAC happened to return;
+- the target plane is the largest plane; S_am uses the safe area check of `area.py` on the
+  outline of `boundary.py` (Algorithm 1's points are still computed and reported);
+- S_hc (Eq. 3.4) compares heights within `height_tolerance_m` instead of exact equality, and
+  also requires the plane to be within `max_tilt_deg` of level (a wall at base height is not a
+  surface to drive onto).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from perception.area import FOOT_W_L_M, AreaConfig, AreaResult, find_foot_placement
+from perception.boundary import from_plane_2d, outline_polygon, slice_boundary, to_plane_2d
+from perception.cloud import PointCloud, pass_through, to_robot, voxel_downsample
+from perception.errors import AraError
+from perception.planes import Plane, RansacConfig, detect_planes
+
+
+@dataclass(frozen=True)
+class SwitchConfig:
+    """Parameters of the switching decision; lengths in metres."""
+
+    voxel_m: float = 0.005
+    depth_range_m: tuple[float, float] = (0.5, 0.72)  # camera-frame pass-through (lab values)
+    alpha_s_m: float = 0.01  # Algorithm 1 slice width
+    height_tolerance_m: float = 0.015
+    base_height_m: float = 0.0
+    max_tilt_deg: float = 10.0
+    ransac: RansacConfig = field(default_factory=RansacConfig)
+    area: AreaConfig = field(default_factory=AreaConfig)
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class FootPose:
+    """A foot pose in the robot base frame: position (3,) [m], orientation (3, 3) whose columns
+    are the foot's length axis, width axis and the plane normal."""
+
+    position: np.ndarray
+    orientation: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {"position": self.position.tolist(), "orientation": self.orientation.tolist()}
+
+
+@dataclass(frozen=True)
+class SwitchDecision:
+    """S and its inputs (Eq. 3.1); `reason` says why S is False."""
+
+    plane_available: bool
+    area_available: bool
+    height_ok: bool
+    S: bool
+    foot_pose: FootPose | None
+    planes: tuple[Plane, ...]
+    target_plane: int | None  # index into `planes`
+    plane_height_m: float | None  # target plane centroid z in the base frame
+    plane_tilt_deg: float | None
+    n_points_in: int
+    n_points_used: int  # after downsampling
+    boundary_points: np.ndarray = field(repr=False)  # Algorithm 1's B_s (M, 3)
+    outline: object = field(repr=False, default=None)  # shapely geometry, plane coordinates
+    area: AreaResult | None = field(repr=False, default=None)
+    reason: str = ""
+
+    def to_dict(self) -> dict:
+        return {
+            "plane_available": self.plane_available,
+            "area_available": self.area_available,
+            "height_ok": self.height_ok,
+            "S": self.S,
+            "foot_pose": None if self.foot_pose is None else self.foot_pose.to_dict(),
+            "target_plane": self.target_plane,
+            "plane_height_m": self.plane_height_m,
+            "plane_tilt_deg": self.plane_tilt_deg,
+            "n_points_in": self.n_points_in,
+            "n_points_used": self.n_points_used,
+            "n_boundary_points": int(len(self.boundary_points)),
+            "thesis_area_available": None if self.area is None else self.area.thesis_available,
+            "reason": self.reason,
+        }
+
+
+def _refused(reason: str, n_in: int = 0, planes: tuple[Plane, ...] = (), **kw) -> SwitchDecision:
+    values = dict(plane_available=False, area_available=False, height_ok=False, S=False,
+                  foot_pose=None, planes=planes, target_plane=None, plane_height_m=None,
+                  plane_tilt_deg=None, n_points_in=n_in, n_points_used=0,
+                  boundary_points=np.empty((0, 3)), reason=reason)
+    values.update(kw)
+    return SwitchDecision(**values)
+
+
+def switching_decision(
+    cloud_robot_frame: PointCloud | np.ndarray,
+    foot: tuple[float, float] = FOOT_W_L_M,
+    config: SwitchConfig | None = None,
+) -> SwitchDecision:
+    """S for a robot-frame cloud (or an (N, 3) array in that frame); never raises on bad data."""
+    cfg = config or SwitchConfig()
+    try:
+        cloud = cloud_robot_frame
+        if not isinstance(cloud, PointCloud):
+            cloud = PointCloud.from_array(cloud, "robot")
+        if cloud.frame != "robot":
+            return _refused(f"cloud is in the {cloud.frame} frame, not the robot frame", len(cloud))
+        return _decide(cloud, foot, cfg)
+    except AraError as exc:
+        return _refused(f"bad input: {exc}")
+
+
+def decide_from_camera(
+    points_camera: np.ndarray,
+    camera_to_base: np.ndarray,
+    foot: tuple[float, float] = FOOT_W_L_M,
+    config: SwitchConfig | None = None,
+) -> SwitchDecision:
+    """A depth frame's cloud (camera frame) to S: pass-through on depth, Eq. 3.3, then S."""
+    cfg = config or SwitchConfig()
+    try:
+        cloud = PointCloud.from_array(points_camera, "camera")
+        cloud = pass_through(cloud, 2, *cfg.depth_range_m)
+        return switching_decision(to_robot(cloud, camera_to_base), foot, cfg)
+    except AraError as exc:
+        return _refused(f"bad input: {exc}")
+
+
+def _decide(cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig) -> SwitchDecision:
+    n_in = len(cloud)
+    if n_in < 3:
+        return _refused(f"cloud has {n_in} points (a plane needs 3)", n_in)
+    down = voxel_downsample(cloud, cfg.voxel_m)
+    planes = tuple(detect_planes(down.points, cfg.ransac, seed=cfg.seed, up=np.array([0, 0, 1.0])))
+    if not planes:
+        return _refused("no plane in the cloud", n_in, n_points_used=len(down))
+    plane = planes[0]
+    inl = down.points[plane.inliers]
+    tilt = float(np.degrees(np.arccos(np.clip(abs(plane.normal[2]), 0.0, 1.0))))
+    height = float(plane.centroid[2])
+    level = tilt <= cfg.max_tilt_deg
+    height_ok = abs(height - cfg.base_height_m) <= cfg.height_tolerance_m and level
+    b_s = slice_boundary(inl, cfg.alpha_s_m)
+    xy = to_plane_2d(inl, plane.centroid, plane.normal)
+    outline = outline_polygon(xy, cfg.voxel_m)
+    b_xy = to_plane_2d(b_s, plane.centroid, plane.normal) if len(b_s) else np.empty((0, 2))
+    area = find_foot_placement(outline, b_xy, np.zeros(2), foot, cfg.area)
+    pose = None
+    if area.placement is not None:
+        pose = _pose(area.placement.centre_xy, area.placement.yaw_rad, plane)
+    S = bool(area.available and height_ok)
+    reasons = [] if S else [
+        msg for bad, msg in ((not area.available, "no room for the foot on the plane"),
+                             (not height_ok, f"plane at z = {height:+.3f} m, tilt {tilt:.1f} deg"))
+        if bad
+    ]
+    return SwitchDecision(True, area.available, height_ok, S, pose, planes, 0, height, tilt, n_in,
+                          len(down), b_s, outline, area, "; ".join(reasons))
+
+
+def _pose(centre_xy: np.ndarray, yaw: float, plane: Plane) -> FootPose:
+    origin = plane.centroid
+    pos = from_plane_2d(centre_xy, origin, plane.normal)[0]
+    ends = from_plane_2d(np.array([[0.0, 0.0], [np.cos(yaw), np.sin(yaw)]]), origin, plane.normal)
+    ex = ends[1] - ends[0]
+    ex /= np.linalg.norm(ex)
+    ez = plane.normal / np.linalg.norm(plane.normal)
+    return FootPose(pos, np.column_stack([ex, np.cross(ez, ex), ez]))

@@ -246,7 +246,7 @@ def layout(shape: str, seed: int, params: FlatBarParams | None = None) -> tuple[
     spawn_end = a if next(n for n in nodes if n.id == edges[truth_bars.index(longest)].u).kind == "end" else b
     other = b if spawn_end is a else a
     heading = (other - spawn_end) / np.linalg.norm(other - spawn_end)
-    spawn_xy = spawn_end + heading * min(0.45, longest.length / 2)
+    spawn_xy = spawn_end + heading * min(0.65, longest.length - 0.1)
     truth = SceneTruth(
         shape=shape,
         seed=int(seed),

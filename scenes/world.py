@@ -1,0 +1,168 @@
+"""Compose a scene's static geometry and the ARA robot into one MJCF world (dm_control.mjcf).
+
+A scene builder returns a `SceneSpec`: static pieces (boxes or trimesh meshes), each marked steel
+or not, plus its `SceneTruth`. `compose()` adds the non-steel ground, lights and physics options,
+attaches `models/ara.xml` under the namescope `ara/` with a free joint at the spawn pose, and
+returns the `mjcf.RootElement`. Only steel geoms carry the collision bit that magnet arrays see
+(models/ara.xml: arrays have contype 4; steel has conaffinity 2|4, other geoms 2).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from dm_control import mjcf  # noqa: E402
+
+from scenes.truth import SceneTruth  # noqa: E402
+
+MODEL_PATH = Path(__file__).resolve().parents[1] / "models" / "ara.xml"
+ROBOT_PREFIX = "ara/"
+
+STEEL_RGBA = (0.42, 0.46, 0.52, 1.0)
+GROUND_RGBA = (0.55, 0.5, 0.42, 1.0)
+
+
+@dataclass(frozen=True)
+class StaticPiece:
+    """One static geom of a scene: a box (half sizes) or a mesh (vertices, faces)."""
+
+    name: str
+    pos: tuple[float, float, float]
+    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)  # w x y z
+    size: tuple[float, float, float] | None = None  # box half sizes [m]
+    vertices: np.ndarray | None = None  # (V, 3) mesh vertices in the piece frame [m]
+    faces: np.ndarray | None = None  # (F, 3) triangle indices
+    steel: bool = True
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """What a scene builder returns: the static pieces and the ground truth."""
+
+    pieces: list[StaticPiece]
+    truth: SceneTruth
+    ground: bool = True  # a non-steel floor plane at z = 0
+    extent_m: float = 8.0  # half size of the floor
+    options: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PhysicsOptions:
+    """Integration settings; see models/README.md for why each value."""
+
+    timestep_s: float = 0.004
+    integrator: str = "implicitfast"
+    cone: str = "elliptic"
+    impratio: float = 1.0
+    noslip_iterations: int = 2
+    iterations: int = 30
+    ls_iterations: int = 10
+
+
+def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
+    return (float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2)))
+
+
+def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> tuple[float, float, float, float]:
+    """Quaternion (w x y z) of the frame with the given x and z axes (orthonormalised)."""
+    z = np.asarray(z_axis, float) / np.linalg.norm(z_axis)
+    x = np.asarray(x_axis, float) - z * (z @ x_axis)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    mat = np.column_stack([x, y, z])
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, mat.flatten())
+    return tuple(float(v) for v in q)
+
+
+def load_robot() -> mjcf.RootElement:
+    """The robot as an MJCF element tree, ready to attach (free joint and keyframe removed)."""
+    robot = mjcf.from_path(str(MODEL_PATH))
+    robot.find("joint", "root").remove()
+    for key in robot.find_all("key"):
+        key.remove()
+    return robot
+
+
+def compose(
+    spec: SceneSpec,
+    options: PhysicsOptions | None = None,
+    with_robot: bool = True,
+) -> mjcf.RootElement:
+    """Build the world MJCF: ground, steel and other pieces, lights, and the robot at spawn."""
+    options = options or PhysicsOptions()
+    root = mjcf.RootElement(model=f"ara_{spec.truth.shape}_{spec.truth.seed}")
+    root.compiler.angle = "radian"
+    opt = root.option
+    opt.timestep = options.timestep_s
+    opt.integrator = options.integrator
+    opt.cone = options.cone
+    opt.impratio = options.impratio
+    opt.noslip_iterations = options.noslip_iterations
+    opt.iterations = options.iterations
+    opt.ls_iterations = options.ls_iterations
+    root.visual.headlight.ambient = (0.4, 0.4, 0.4)
+    root.visual.map.znear = 0.01
+    root.visual.map.zfar = 50.0
+    getattr(root.visual, "global").offwidth = 640
+    getattr(root.visual, "global").offheight = 480
+
+    steel = root.default.add("default", dclass="steel")
+    steel.geom.set_attributes(
+        contype=1, conaffinity=6, rgba=STEEL_RGBA, friction=(0.8, 0.02, 0.001),
+        solref=(0.008, 1), solimp=(0.99, 0.999, 0.001), group=0,
+    )
+    other = root.default.add("default", dclass="nonsteel")
+    other.geom.set_attributes(
+        contype=1, conaffinity=2, rgba=GROUND_RGBA, friction=(0.8, 0.02, 0.001),
+        solref=(0.008, 1), solimp=(0.99, 0.999, 0.001), group=0,
+    )
+    root.worldbody.add("light", name="sun", pos=(0, 0, 6), dir=(0.2, 0.1, -1), directional=True)
+    if spec.ground:
+        root.worldbody.add(
+            "geom", name="ground", type="plane", dclass=other,
+            size=(spec.extent_m, spec.extent_m, 0.1),
+        )
+    for piece in spec.pieces:
+        cls = steel if piece.steel else other
+        if piece.size is not None:
+            root.worldbody.add(
+                "geom", name=piece.name, type="box", dclass=cls, size=piece.size,
+                pos=piece.pos, quat=piece.quat,
+            )
+        else:
+            root.asset.add(
+                "mesh", name=f"{piece.name}_mesh",
+                vertex=np.asarray(piece.vertices, float).flatten(),
+                face=np.asarray(piece.faces, int).flatten(),
+            )
+            root.worldbody.add(
+                "geom", name=piece.name, type="mesh", mesh=f"{piece.name}_mesh", dclass=cls,
+                pos=piece.pos, quat=piece.quat,
+            )
+
+    if with_robot:
+        spawn = spec.truth.spawn
+        pos = tuple(float(v) for v in spawn.get("pos", (0.0, 0.0, 0.0)))
+        if "quat" in spawn:
+            quat = tuple(float(v) for v in spawn["quat"])
+        else:
+            quat = yaw_quat(float(spawn.get("yaw", 0.0)))
+        frame = root.attach(load_robot())
+        frame.pos = pos
+        frame.quat = quat
+        frame.add("freejoint", name="root")
+    return root
+
+
+def to_xml(root: mjcf.RootElement) -> tuple[str, dict[str, bytes]]:
+    """The world as one XML string plus its assets (meshes are written inline)."""
+    return root.to_xml_string(), root.get_assets()

@@ -1,0 +1,61 @@
+"""Clusters and clouds sampled from scene truth, independent of perception and planners."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import MultiLineString, Polygon
+
+from scenes.flat_bars import layout
+
+
+@dataclass(frozen=True)
+class TruthCluster:
+    id: int
+    kind: str
+    points_xy: np.ndarray
+    centroid_xy: np.ndarray
+
+
+def sample_polygon(poly: Polygon, n: int, rng: np.random.Generator) -> np.ndarray:
+    x0, y0, x1, y1 = poly.bounds
+    out = np.empty((0, 2))
+    while out.shape[0] < n:
+        cand = rng.uniform([x0, y0], [x1, y1], size=(2 * n, 2))
+        out = np.concatenate([out, cand[shapely.contains_xy(poly, cand[:, 0], cand[:, 1])]])
+    return out[:n]
+
+
+def truth_clusters(shape: str, seed: int, density: float = 2500.0, noise_m: float = 0.003):
+    """(truth, clusters, outline polygon): every bar region and cross area as a noisy cluster."""
+    _, truth = layout(shape, seed)
+    rng = np.random.default_rng([seed, 99])
+    parts = [("bar", Polygon(b.region)) for b in truth.bars]
+    parts += [("cross", Polygon(c.outline)) for c in truth.cross_areas]
+    clusters = []
+    for k, (kind, poly) in enumerate(parts):
+        pts = sample_polygon(poly, max(30, int(density * poly.area)), rng)
+        pts = pts + rng.normal(0, noise_m, pts.shape)
+        clusters.append(TruthCluster(k, kind, pts, pts.mean(axis=0)))
+    outline = Polygon(np.asarray(truth.steel_surfaces[0].outline)[:, :2])
+    return truth, clusters, outline
+
+
+def graph_scores(truth, segments: np.ndarray, outline: Polygon, step_m: float = 0.005):
+    """(worst fraction of a true centre line within w/2 of an edge, worst on-steel edge share)."""
+    lines = MultiLineString([list(map(tuple, s)) for s in segments])
+    covered = []
+    for bar in truth.bars:
+        p0, p1 = np.asarray(bar.p0), np.asarray(bar.p1)
+        f = np.linspace(0, 1, max(20, int(bar.length / step_m)))
+        pts = shapely.points(p0 + f[:, None] * (p1 - p0))
+        covered.append(float(np.mean(shapely.distance(lines, pts) <= bar.width / 2)))
+    steel = outline.buffer(1e-3)
+    on = []
+    for a, b in segments:
+        f = np.linspace(0, 1, max(5, int(np.linalg.norm(b - a) / step_m)))
+        pts = a + f[:, None] * (b - a)
+        on.append(float(np.mean(shapely.contains_xy(steel, pts[:, 0], pts[:, 1]))))
+    return min(covered), min(on)

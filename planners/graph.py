@@ -1,17 +1,23 @@
 """The structure graph of a segmented steel structure: Algorithm 4 of the thesis.
 
 Steps (thesis line numbers): cluster centres (3); neighbour matrix, two clusters being
-neighbours when their points come within `touch_m` of each other (4); the border points between
-neighbours and their middle points (5-6); vertices = centres and border middles (7); edges
-centre - border middle - centre for every neighbour pair (8); a PCA feature line through each
-bar cluster (9) and its intersections with the cluster's extent (10); an intersection farther
-than `d_min_m` from every vertex becomes a vertex joined to its cluster centre (11-19).
+neighbours when their points come within `touch_m` of each other along a border (4); the
+border points between neighbours and their middle points (5-6); vertices = centres and border
+middles (7); edges centre - border middle - centre for every neighbour pair (8); a PCA
+feature line through each bar cluster (9) and its intersections with the cluster's extent (10);
+an intersection farther than `d_min_m` from every vertex becomes a vertex joined to its cluster
+centre (11-19).
 
 Departures from the thesis:
 - Every edge is checked against the steel outline (the thesis's Cross and T graphs had edges
   leaving the steel, Fig. 5.5). An edge that leaves it is re-routed through one cluster point
   (the shortest two-leg detour on steel) or, failing that, dropped and listed in `dropped`.
-- Feature lines are fitted to bar clusters only: a cross area has no axis.
+- Feature lines are fitted to bar clusters only: a cross area has no axis. A bar cluster that
+  is not elongated (a short, wide arm, whose PCA axis can lie across it) takes the direction
+  from the middle of its borders through its centre instead.
+- Neighbours must share a border at least `border_min_m` long (a corner contact between two
+  arms of a cross is not a border: its edges would cross open space), and the contact distance
+  grows with the cloud's point spacing (three median neighbour gaps at least).
 - The line's intersection with the boundary is taken at the `end_quantile` quantiles of the
   cluster's points along the line (within a band around it), robust to noise and stray points.
 - Lines 12-18 read "add if farther than d_min from V[j]" inside the loop over j; the intent,
@@ -52,10 +58,12 @@ class GraphParams:
 
     d_min_m: float = 0.10
     touch_m: float = 0.03
+    border_min_m: float = 0.10
     band_m: float = 0.03
     end_quantile: float = 0.005
-    on_steel_tol_m: float = 0.002
+    on_steel_tol_m: float = 0.0005
     detour_candidates: int = 400
+    elongation: float = 2.0  # length / width ratio above which a bar's PCA axis is trusted
 
 
 @dataclass(frozen=True)
@@ -108,6 +116,7 @@ def build_graph(clusters: object, outline_xy: object,
     steel_tol = steel.buffer(p.on_steel_tol_m)
     shapely.prepare(steel_tol)
     trees = [cKDTree(xy) for xy in pts]
+    touch = max(p.touch_m, 3.0 * _spacing(trees))
     centres = [np.asarray(c.centroid_xy, float).reshape(2) for c in clusters]
 
     g = nx.Graph()
@@ -116,11 +125,14 @@ def build_graph(clusters: object, outline_xy: object,
     wanted: list[tuple[int, int, tuple[int, ...]]] = []
     for i in range(len(clusters)):
         for j in range(i + 1, len(clusters)):
-            near = trees[j].query_ball_point(pts[i], p.touch_m, return_length=True) > 0
+            near = trees[j].query_ball_point(pts[i], touch, return_length=True) > 0
             if not near.any():
                 continue
-            near_j = trees[i].query_ball_point(pts[j], p.touch_m, return_length=True) > 0
-            middle = np.concatenate([pts[i][near], pts[j][near_j]]).mean(axis=0)
+            near_j = trees[i].query_ball_point(pts[j], touch, return_length=True) > 0
+            border = np.concatenate([pts[i][near], pts[j][near_j]])
+            if _extent(border) < p.border_min_m:
+                continue  # a corner contact, not a shared border
+            middle = border.mean(axis=0)
             node = g.number_of_nodes()
             g.add_node(node, pos=tuple(middle), kind="border",
                        clusters=(int(clusters[i].id), int(clusters[j].id)))
@@ -128,7 +140,9 @@ def build_graph(clusters: object, outline_xy: object,
     for k, c in enumerate(clusters):
         if c.kind != "bar":
             continue
-        for end in _feature_line_ends(pts[k], centres[k], p):
+        borders = [np.asarray(g.nodes[n]["pos"]) for n in g.nodes
+                   if g.nodes[n]["kind"] == "border" and int(c.id) in g.nodes[n]["clusters"]]
+        for end in _feature_line_ends(pts[k], centres[k], borders, steel, p):
             others = np.array([g.nodes[n]["pos"] for n in g.nodes])
             if np.min(np.linalg.norm(others - end, axis=1)) > p.d_min_m:
                 node = g.number_of_nodes()
@@ -152,17 +166,53 @@ def build_graph(clusters: object, outline_xy: object,
     return StructureGraph(g, tuple(dropped))
 
 
-def _feature_line_ends(xy: np.ndarray, centre: np.ndarray, p: GraphParams) -> list[np.ndarray]:
-    """Where the cluster's PCA axis leaves its points: two points (x, y) on the axis."""
+def _extent(xy: np.ndarray) -> float:
+    """Length of a point set along its principal axis, metres."""
+    if xy.shape[0] < 2:
+        return 0.0
+    d = xy - xy.mean(axis=0)
+    axis = np.linalg.eigh(d.T @ d)[1][:, -1]
+    along = d @ axis
+    return float(along.max() - along.min())
+
+
+def _spacing(trees: list[cKDTree]) -> float:
+    """Median nearest-neighbour distance of the cluster points, metres."""
+    gaps = [t.query(t.data[:: max(1, t.n // 200)], k=2)[0][:, 1] for t in trees if t.n >= 2]
+    return float(np.median(np.concatenate(gaps))) if gaps else 0.0
+
+
+def _feature_line_ends(xy: np.ndarray, centre: np.ndarray, borders: list[np.ndarray], steel,
+                       p: GraphParams) -> list[np.ndarray]:
+    """Where the bar's axis leaves its points: two points (x, y) on the axis, clipped to steel.
+
+    The axis is the PCA line when the cluster is elongated; a short, wide arm (whose PCA axis
+    can lie across it) points from the middle of its borders through its centre instead."""
     d = xy - centre
-    _, vecs = np.linalg.eigh(d.T @ d)
+    vals, vecs = np.linalg.eigh(d.T @ d)
     axis = vecs[:, -1]
+    if vals[-1] < p.elongation ** 2 * max(vals[0], 1e-12) and borders:
+        away = centre - np.mean(borders, axis=0)
+        if np.linalg.norm(away) > 0.01:
+            axis = away / np.linalg.norm(away)
     along, across = d @ axis, d @ np.array([-axis[1], axis[0]])
     band = np.abs(across) <= p.band_m
     if band.sum() < 10:
         band = np.abs(across) <= np.quantile(np.abs(across), 0.2)
     lo, hi = np.quantile(along[band], [p.end_quantile, 1 - p.end_quantile])
-    return [centre + lo * axis, centre + hi * axis]
+    return [_clip_to_steel(centre, centre + f * axis, steel) for f in (lo, hi)]
+
+
+def _clip_to_steel(centre: np.ndarray, end: np.ndarray, steel) -> np.ndarray:
+    """`end` if on steel, else the farthest point the segment from `centre` reaches on steel."""
+    seg = LineString([centre, end])
+    if steel.covers(shapely.Point(end)) or not steel.covers(shapely.Point(centre)):
+        return end
+    part = seg.intersection(steel)
+    pieces = getattr(part, "geoms", [part])
+    own = min(pieces, key=lambda q: q.distance(shapely.Point(centre)))
+    coords = np.asarray(own.coords) if own.geom_type == "LineString" else np.array([centre])
+    return coords[np.argmax(np.linalg.norm(coords - centre, axis=1))]
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ def sample_polygon(poly: Polygon, n: int, rng: np.random.Generator) -> np.ndarra
     return out[:n]
 
 
-def truth_clusters(shape: str, seed: int, density: float = 2500.0, noise_m: float = 0.003):
+def truth_clusters(shape: str, seed: int, density: float = 10000.0, noise_m: float = 0.003):
     """(truth, clusters, outline polygon): every bar region and cross area as a noisy cluster."""
     _, truth = layout(shape, seed)
     rng = np.random.default_rng([seed, 99])

@@ -1,5 +1,11 @@
 """ara-sim: the MuJoCo twin of the ARA robot (physics, magnets, camera, scenes, scenarios, CLI)."""
 
+from ara_sim.gl import select_backend
+
+select_backend()
+
+# ruff: noqa: E402
+
 from perception.errors import AraError
 
 

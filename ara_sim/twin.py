@@ -33,6 +33,8 @@ class LowLevelConfig:
     lift_released_m: float = 0.012  # retracted
     gap_gain_per_s: float = 8.0  # untouched: integral gain of the gap loop on the range sensor
     gap_sensor_offset_m: float = 0.0005  # the range sensor sits 0.5 mm inside the array
+    wheel_accel_rad_s2: float = 40.0  # the wheel loop's set-point slew rate
+    settle_s: float = 0.3  # at reset the robot settles where it was placed; then the clock is zeroed
 
     def lift_height(self, mode: MagnetMode) -> float:
         return {
@@ -117,6 +119,15 @@ class Twin:
         for k in range(2):
             m.eq_data[self.lift_eq[k], 0] = d.qpos[self.lift_qadr[k]]
         mujoco.mj_forward(m, d)
+        self._settle()
+
+    def _settle(self) -> None:
+        """Let the robot come to rest where it was placed (wheels held), then zero the clock."""
+        m, d = self.model, self.data
+        per_tick = 5
+        for _ in range(int(round(self.low_level.settle_s / (per_tick * m.opt.timestep)))):
+            self.step(per_tick)
+        d.time = 0.0
 
     @property
     def time_s(self) -> float:
@@ -160,7 +171,9 @@ class Twin:
             if z != goal:
                 z_new = z + min(max(goal - z, -max_dz), max_dz)
                 m.eq_data[self.lift_eq[k], 0] = min(max(z_new, self.lift_range[0]), self.lift_range[1])
-        d.ctrl[self.wheel_act] = self.wheel_target
+        wheels = d.ctrl[self.wheel_act]
+        max_dw = ll.wheel_accel_rad_s2 * period
+        d.ctrl[self.wheel_act] = wheels + np.clip(self.wheel_target - wheels, -max_dw, max_dw)
         update = self.magnets.update
         step = mujoco.mj_step
         for _ in range(n):

@@ -11,7 +11,7 @@ Flat bars are strips of constant width, so the decomposition fits them as such:
 3. cross areas are the overlaps of two strips (merged when they touch, convex hull), as a
    junction is where two bars' steel overlaps;
 4. each strip less the cross areas splits along its axis into bar members; scraps shorter than
-   a fifth of a width join the nearest cluster, and unclaimed points take their nearest
+   half a width join the nearest cluster, and unclaimed points take their nearest
    neighbour's cluster.
 
 Seeded: the same seed gives the same decomposition.
@@ -62,28 +62,137 @@ def estimate_width(xy: np.ndarray, cell_m: float) -> float:
 
 
 def decompose(
-    xy: np.ndarray, seed: int = 0, cell_m: float = 0.02, hypotheses: int = 256,
-    min_support: float = 1.0,
+    xy: np.ndarray, seed: int = 0, cell_m: float = 0.02, min_support: float = 0.5,
 ) -> tuple[np.ndarray, list[str]]:
     """Labels (N,) and kinds ("bar" / "cross") per label of a projected structure cloud."""
     rng = np.random.default_rng(seed)
     w = estimate_width(xy, cell_m)
-    density = len(xy) / _occupied_area(xy, cell_m)
-    claimed = np.full(len(xy), -1)
+    votes = _line_votes(xy, w, cell_m)
     strips: list[Strip] = []
-    while True:
-        free = np.flatnonzero(claimed < 0)
-        if len(free) < max(3, min_support * w * w * density):
+    free = np.ones(len(votes), dtype=bool)
+    min_votes = max(3, int(min_support * w * w / cell_m**2))
+    while free.sum() >= min_votes:
+        voters = _densest_line(votes, free, w, rng)
+        if voters.size < min_votes:
             break
-        strip = _best_strip(xy, free, w, cell_m, rng, hypotheses)
-        if strip is None:
-            break
-        members = free[_in_strip(xy[free], strip, 1.5 * cell_m)]
-        if len(members) < min_support * w * w * density:
-            break
-        claimed[members] = len(strips)
-        strips.append(strip)
+        free[voters] = False
+        strip = _fit_strip(xy, votes[voters], w, cell_m)
+        if strip is not None:
+            strips.append(strip)
+    claimed = np.full(len(xy), -1)
+    for k, strip in enumerate(strips):
+        claimed[(claimed < 0) & _in_strip(xy, strip, 1.5 * cell_m)] = k
     return _label(xy, claimed, strips, cell_m)
+
+
+def _line_votes(xy: np.ndarray, w: float, cell: float) -> np.ndarray:
+    """Per occupied raster cell with a bar-like neighbourhood: (theta, rho, x_c, y_c).
+
+    The first and second moments of the occupancy in a disc of radius 1.2 w (FFT convolution)
+    give each cell's local axis; moving each cell across that axis to its neighbourhood's mean,
+    four times, brings it onto the centre line of its bar, so a bar's cells vote for one line.
+    """
+    from scipy.signal import fftconvolve
+
+    origin = xy.min(axis=0) - 2 * cell
+    ij = np.floor((xy - origin) / cell).astype(np.int64)
+    grid = np.zeros(tuple(ij.max(axis=0) + 3), dtype=float)
+    grid[ij[:, 0], ij[:, 1]] = 1.0
+    grid = ndimage.binary_closing(grid > 0, structure=np.ones((3, 3), bool)).astype(float)
+    gx, gy = np.meshgrid((np.arange(grid.shape[0]) + 0.5) * cell,
+                         (np.arange(grid.shape[1]) + 0.5) * cell, indexing="ij")
+    r = int(np.ceil(1.2 * w / cell))
+    kx, ky = np.mgrid[-r:r + 1, -r:r + 1]
+    kernel = ((kx**2 + ky**2) <= r * r).astype(float)
+    moments = [fftconvolve(grid * f, kernel, mode="same")
+               for f in (1.0, gx, gy, gx * gx, gx * gy, gy * gy)]
+    m0 = np.maximum(moments[0], 1e-9)
+    mx, my = moments[1] / m0, moments[2] / m0
+    cxx = moments[3] / m0 - mx**2
+    cxy = moments[4] / m0 - mx * my
+    cyy = moments[5] / m0 - my**2
+    occ = np.argwhere(grid > 0)
+    a, b, c = cxx[occ[:, 0], occ[:, 1]], cxy[occ[:, 0], occ[:, 1]], cyy[occ[:, 0], occ[:, 1]]
+    half_tr = (a + c) / 2
+    root = np.sqrt(np.maximum(((a - c) / 2) ** 2 + b**2, 0.0))
+    lam1, lam2 = half_tr + root, half_tr - root
+    theta = np.mod(0.5 * np.arctan2(2 * b, a - c), np.pi)
+    linear = lam2 <= 0.35 * np.maximum(lam1, 1e-12)
+    normal = np.stack([-np.sin(theta), np.cos(theta)], axis=1)
+    pos = (occ + 0.5) * cell
+    shape = np.array(grid.shape)
+    for _ in range(4):
+        k = np.clip(np.floor(pos / cell).astype(np.int64), 0, shape - 1)
+        shift = np.stack([mx[k[:, 0], k[:, 1]], my[k[:, 0], k[:, 1]]], axis=1) - pos
+        pos = pos + normal * np.einsum("ij,ij->i", shift, normal)[:, None]
+    rho = np.einsum("ij,ij->i", pos, normal)
+    out = np.column_stack([theta, rho, pos + origin])[linear]
+    return out
+
+
+def _densest_line(votes: np.ndarray, free: np.ndarray, w: float, rng) -> np.ndarray:
+    """Indices of the free votes around the densest (theta, rho) mode."""
+    idx = np.flatnonzero(free)
+    theta, rho = votes[idx, 0], votes[idx, 1]
+    n_t = 60
+    t_bin = np.minimum((theta / np.pi * n_t).astype(int), n_t - 1)
+    r_step = w / 4
+    r_bin = np.floor((rho - rho.min()) / r_step).astype(int)
+    hist = np.zeros((n_t, r_bin.max() + 1))
+    np.add.at(hist, (t_bin, r_bin), 1.0)
+    hist = ndimage.uniform_filter(hist, size=3, mode=("wrap", "constant"))
+    ti, ri = np.unravel_index(np.argmax(hist), hist.shape)
+    t0 = (ti + 0.5) * np.pi / n_t
+    sel = idx[np.flatnonzero((t_bin == ti) & (r_bin == ri))]
+    if sel.size:
+        t0 = votes[sel[np.argmin(np.abs(votes[sel, 0] - t0))], 0]
+    d_t = np.abs(theta - t0)
+    wrapped = d_t > np.pi / 2
+    d_t = np.where(wrapped, np.pi - d_t, d_t)
+    # the same line seen across theta = 0 / pi has the opposite rho
+    n0 = np.array([-np.sin(t0), np.cos(t0)])
+    rho0 = np.median(votes[idx, 2:4][d_t <= np.radians(4)] @ n0) if (d_t <= np.radians(4)).any() \
+        else 0.0
+    near = (d_t <= np.radians(8)) & (np.abs(votes[idx, 2:4] @ n0 - rho0) <= w / 4)
+    del rng
+    return idx[near]
+
+
+def _fit_strip(xy: np.ndarray, votes: np.ndarray, w: float, cell: float) -> Strip | None:
+    """The strip of one line's votes (M, 4): axis from their angles, width from the points."""
+    if len(votes) < 3:
+        return None
+    centres = votes[:, 2:4]
+    phi = np.angle(np.mean(np.exp(2j * votes[:, 0]))) / 2
+    d = np.array([np.cos(phi), np.sin(phi)])
+    n = np.array([-d[1], d[0]])
+    mean = centres.mean(axis=0)
+    mean = mean + n * float(np.median((centres - mean) @ n))
+    step = max(w / 2, 2 * cell)
+    centre, width = mean, 0.8 * w
+    for _ in range(3):
+        lo_s, hi_s = _along_extent(xy, centre, d, width, cell)
+        rel = xy - centre
+        s, t = rel @ d, rel @ n
+        band = (np.abs(t) <= 0.75 * max(width, 0.8 * w)) & (s >= lo_s) & (s <= hi_s)
+        if band.sum() < 10:
+            return None
+        slot = np.floor((s[band] - lo_s) / step).astype(int)
+        order = np.argsort(slot, kind="stable")
+        slot, tb = slot[order], t[band][order]
+        starts = np.flatnonzero(np.r_[True, np.diff(slot) > 0])
+        sizes = np.diff(np.r_[starts, slot.size])
+        keep = (sizes >= 5) & (slot[starts] > 0) & (slot[starts] < slot.max())
+        if not keep.any():
+            keep = sizes >= 1
+        lo = np.minimum.reduceat(tb, starts)[keep]
+        hi = np.maximum.reduceat(tb, starts)[keep]
+        extent = hi - lo
+        width = float(np.percentile(extent, 30) + cell / 1.5)
+        typical = extent <= 1.2 * width
+        centre = centre + n * float(np.median(((lo + hi) / 2)[typical]))
+    s0, s1 = _along_extent(xy, centre, d, width, cell)
+    return Strip(centre, d, width, s0, s1)
 
 
 def _occupied_area(xy: np.ndarray, cell_m: float) -> float:
@@ -95,76 +204,6 @@ def _in_strip(pts: np.ndarray, strip: Strip, tol: float) -> np.ndarray:
     rel = pts - strip.point
     s, t = rel @ strip.direction, rel @ strip.normal
     return (np.abs(t) <= strip.width_m / 2 + tol) & (s >= strip.s0_m - tol) & (s <= strip.s1_m + tol)
-
-
-def _best_strip(xy, free, w, cell, rng, k) -> Strip | None:
-    pts = xy[free]
-    sub = pts[rng.choice(len(pts), size=min(1500, len(pts)), replace=False)]
-    a = pts[rng.integers(0, len(pts), k)]
-    b = pts[rng.integers(0, len(pts), k)]
-    d = b - a
-    length = np.linalg.norm(d, axis=1)
-    ok = length >= w
-    if not ok.any():
-        return None
-    d = d[ok] / length[ok, None]
-    a = a[ok]
-    n = np.stack([-d[:, 1], d[:, 0]], axis=1)
-    t = sub @ n.T - np.einsum("ij,ij->i", a, n)
-    score = (np.abs(t) <= w / 2).sum(axis=0)
-    best, best_count = None, -1
-    for j in np.argsort(score)[::-1][:6]:
-        strip = _refine(xy, pts, a[j], d[j], w, cell)
-        if strip is None:
-            continue
-        count = int(_in_strip(pts, strip, 1.5 * cell).sum())
-        if count > best_count:
-            best, best_count = strip, count
-    return best
-
-
-def _refine(xy, pts, p, d, w, cell) -> Strip | None:
-    """Axis, centre, width and extent of the strip near the line (p, d)."""
-    width = w
-    s0, s1 = -np.inf, np.inf
-    for _ in range(3):
-        n = np.array([-d[1], d[0]])
-        rel = pts - p
-        s, t = rel @ d, rel @ n
-        band = (np.abs(t) <= 0.75 * w) & (s >= s0) & (s <= s1)
-        if band.sum() < 3:
-            return None
-        t0, t1 = _across_extent(t[band & (np.abs(t) <= 0.75 * w)], cell)
-        width = t1 - t0
-        p = p + n * (t0 + t1) / 2
-        core = pts[band & (np.abs(t - (t0 + t1) / 2) <= width / 2)]
-        if len(core) < 3:
-            return None
-        centred = core - core.mean(axis=0)
-        axis = np.linalg.svd(centred, full_matrices=False)[2][0]
-        d = axis if axis @ d >= 0 else -axis
-        p = core.mean(axis=0) + np.array([-d[1], d[0]]) * (((p - core.mean(axis=0)) @ np.array(
-            [-d[1], d[0]])))
-        s0, s1 = _along_extent(xy, p, d, width, cell)
-    return Strip(p, d, float(width), float(s0), float(s1))
-
-
-def _across_extent(t: np.ndarray, cell: float) -> tuple[float, float]:
-    """The run of well-filled bins across the strip that holds t = 0."""
-    edges = np.arange(t.min(), t.max() + cell, cell)
-    if len(edges) < 2:
-        return float(t.min()), float(t.max())
-    counts, edges = np.histogram(t, bins=edges)
-    full = counts >= 0.4 * np.median(counts[counts > 0])
-    centre = int(np.clip(np.searchsorted(edges, 0.0) - 1, 0, len(counts) - 1))
-    if not full[centre]:
-        centre = int(np.argmax(counts))
-    lo = hi = centre
-    while lo > 0 and full[lo - 1]:
-        lo -= 1
-    while hi < len(counts) - 1 and full[hi + 1]:
-        hi += 1
-    return float(edges[lo]), float(edges[hi + 1])
 
 
 def _along_extent(xy, p, d, width, cell) -> tuple[float, float]:
@@ -185,7 +224,7 @@ def _along_extent(xy, p, d, width, cell) -> tuple[float, float]:
 def _label(xy, claimed, strips, cell) -> tuple[np.ndarray, list[str]]:
     labels = np.full(len(xy), -1)
     kinds: list[str] = []
-    rects = [s.polygon() for s in strips]
+    rects = [s.polygon(1.5 * cell) for s in strips]
     pieces = []
     for i in range(len(strips)):
         for j in range(i + 1, len(strips)):
@@ -214,7 +253,7 @@ def _label(xy, claimed, strips, cell) -> tuple[np.ndarray, list[str]]:
         for run in np.split(order, cuts):
             idx = mine[run]
             extent = np.ptp((xy[idx] - strip.point) @ strip.direction)
-            if extent < 0.2 * strip.width_m:
+            if extent < 0.5 * strip.width_m:
                 continue  # a scrap: it joins its nearest cluster below
             labels[idx] = len(kinds)
             kinds.append("bar")

@@ -9,17 +9,14 @@ returns the `mjcf.RootElement`. Only steel geoms carry the collision bit that ma
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-from dm_control import mjcf  # noqa: E402
-
-from scenes.truth import SceneTruth  # noqa: E402
+import ara_sim  # noqa: F401  (selects the GL backend before MuJoCo loads)
+from dm_control import mjcf
+from scenes.truth import SceneTruth
 
 MODEL_PATH = Path(__file__).resolve().parents[1] / "models" / "ara.xml"
 ROBOT_PREFIX = "ara/"

@@ -1,0 +1,102 @@
+"""The twin's safety monitor: invariants checked on ground truth after every control tick.
+
+The robot software checks its own invariants on what it observes (controllers/); this monitor
+checks what actually happened in the physics, so a controller bug cannot hide from it:
+
+- `both_released`: both magnet arrays released at once (the robot must never let go of both);
+- `wheels_moving_outside_mobile`: a wheel speed commanded while an array is not untouched;
+- `joint_target_out_of_limits`: a commanded joint target outside the joint's range;
+- `wheel_off_steel`: a wheel touching anything that is not steel;
+- a *fall*: for longer than `fall_after_s` either no robot geom touches steel and no array has
+  steel within its magnets' reach (detached), or the robot's root moves faster than
+  `fall_speed_m_s` (sliding or dropping: no commanded motion is that fast). Counted once per
+  episode; an episode ends when the robot is attached and slow again.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers.hardware import Command, MagnetMode
+
+
+@dataclass
+class SafetyEvent:
+    time_s: float
+    kind: str
+    detail: str = ""
+
+
+@dataclass
+class SafetyMonitor:
+    twin: object
+    fall_after_s: float = 0.2
+    fall_speed_m_s: float = 1.0
+    violations: Counter = field(default_factory=Counter)
+    events: list[SafetyEvent] = field(default_factory=list)
+    falls: int = 0
+    _detached_since: float | None = None
+    _fallen: bool = False
+
+    def __post_init__(self) -> None:
+        m = self.twin.model
+        prefix = "ara/"
+        self.robot_geom = np.zeros(m.ngeom, dtype=bool)
+        self.robot_geom[self.twin.robot_geoms] = True
+        self.steel_geom = (m.geom_conaffinity & 4).astype(bool) & ~self.robot_geom
+        self.wheel_geom = np.zeros(m.ngeom, dtype=bool)
+        for w in ("front_left", "front_right", "rear_left", "rear_right"):
+            self.wheel_geom[m.geom(f"{prefix}{w}_wheel").id] = True
+
+    @property
+    def total_violations(self) -> int:
+        return int(sum(self.violations.values()))
+
+    def _violate(self, kind: str, detail: str = "") -> None:
+        self.violations[kind] += 1
+        if self.violations[kind] == 1 or len(self.events) < 200:
+            self.events.append(SafetyEvent(self.twin.time_s, kind, detail))
+
+    def check(self, command: Command) -> None:
+        tw = self.twin
+        modes = command.magnet_modes
+        if all(m is MagnetMode.RELEASED for m in modes):
+            self._violate("both_released")
+        if any(m is not MagnetMode.UNTOUCHED for m in modes) and any(
+            abs(s) > 1e-9 for s in command.wheel_speed_rad_s
+        ):
+            self._violate("wheels_moving_outside_mobile")
+        if command.joint_target_rad is not None:
+            q = np.asarray(command.joint_target_rad)
+            lo, hi = tw.joint_range[:, 0], tw.joint_range[:, 1]
+            if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9):
+                self._violate("joint_target_out_of_limits", str(np.round(q, 3).tolist()))
+
+        d = tw.data
+        n = d.ncon
+        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        active = d.contact.efc_address[:n] >= 0
+        wheel_other = np.where(self.wheel_geom[g1], g2, np.where(self.wheel_geom[g2], g1, -1))
+        touching = active & (wheel_other >= 0)
+        if np.any(touching & ~self.steel_geom[np.maximum(wheel_other, 0)]):
+            self._violate("wheel_off_steel")
+        robot_steel = active & (
+            (self.robot_geom[g1] & self.steel_geom[g2]) | (self.robot_geom[g2] & self.steel_geom[g1])
+        )
+        attached = bool(np.any(robot_steel)) or any(np.isfinite(tw.magnets.gap_m))
+        dof = tw.model.jnt_dofadr[tw.model.body_jntadr[tw.model.body_rootid[tw.root_body]]]
+        speed = float(np.linalg.norm(d.qvel[dof : dof + 3]))
+        if attached and speed < self.fall_speed_m_s:
+            self._detached_since = None
+            self._fallen = False
+        else:
+            if self._detached_since is None:
+                self._detached_since = tw.time_s
+            if not self._fallen and tw.time_s - self._detached_since >= self.fall_after_s:
+                self._fallen = True
+                self.falls += 1
+                why = "detached from steel" if not attached else f"moving at {speed:.2f} m/s"
+                self.events.append(SafetyEvent(tw.time_s, "fall", why))

@@ -1,0 +1,50 @@
+"""Headless scenarios: each builds a world, runs the robot software against it, reports.
+
+A scenario is a function `run(options: RunOptions) -> dict` registered with a one-line
+description. `ara-sim scenarios` lists them; `ara-sim run NAME` runs one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from ara_sim import ConfigError
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    seed: int = 0
+    record: str | None = None
+    backend: str = "sim"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    summary: str
+    run: Callable[[RunOptions], dict]
+
+
+_REGISTRY: dict[str, Scenario] = {}
+
+
+def register(name: str, summary: str):
+    def wrap(fn: Callable[[RunOptions], dict]) -> Callable[[RunOptions], dict]:
+        _REGISTRY[name] = Scenario(name, summary, fn)
+        return fn
+
+    return wrap
+
+
+def all_scenarios() -> dict[str, Scenario]:
+    from ara_sim.scenarios import drive_wall  # noqa: F401  (registers)
+
+    return dict(sorted(_REGISTRY.items()))
+
+
+def get(name: str) -> Scenario:
+    scenarios = all_scenarios()
+    if name not in scenarios:
+        raise ConfigError(f"unknown scenario {name!r} (see 'ara-sim scenarios': {', '.join(scenarios)})")
+    return scenarios[name]

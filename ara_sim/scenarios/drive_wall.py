@@ -1,0 +1,92 @@
+"""`drive-wall`: mobile mode on a vertical steel wall: drive 0.5 m straight up, stop, hold 10 s.
+
+Success: the robot drove 0.5 m +- 2 cm (ground truth), crept less than 1 mm during the hold,
+never fell, broke no safety invariant, and MuJoCo raised no warning.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ara_sim import ConfigError
+from ara_sim.record import Recorder
+from ara_sim.runner import run_loop
+from ara_sim.scenarios import RunOptions, register
+from ara_sim.sim_backend import SimBackend, SimConfig
+from controllers.drive import DriveConfig, DriveStraight
+from scenes.fixtures import build_fixture
+
+DISTANCE_M = 0.5
+HOLD_S = 10.0
+
+
+@register("drive-wall", "mobile mode up a vertical steel wall: drive 0.5 m, stop, hold 10 s")
+def run(options: RunOptions) -> dict:
+    if options.backend != "sim":
+        raise ConfigError(f"backend {options.backend!r} is not available (only 'sim' for now)")
+    spec = build_fixture("wall", options.seed)
+    # the drive needs no camera; a recording shows its view twice a second
+    backend = SimBackend(spec, SimConfig(seed=options.seed, camera=options.record is not None,
+                                         camera_rate_hz=2.0))
+    backend.configure()
+    backend.activate()
+    twin = backend.twin
+    recorder = Recorder(options.record, twin, "drive-wall", options.seed) if options.record else None
+    controller = DriveStraight(DriveConfig(distance_m=DISTANCE_M, hold_s=HOLD_S))
+    start = twin.foot_pose(0)[0]
+    up = np.array([0.0, 0.0, 1.0])
+    hold_start = None
+    try:
+        drive = run_loop(backend, _UntilHold(controller), max_time_s=30.0, recorder=recorder)
+        hold_start = twin.foot_pose(0)[0]
+        hold = run_loop(backend, controller, max_time_s=HOLD_S + 1.0, recorder=recorder)
+        end = twin.foot_pose(0)[0]
+        if recorder is not None:
+            for event in backend.safety.events:
+                recorder.log_event(event.time_s, f"{event.kind}: {event.detail}", "WARN")
+            recorder.close()
+    except BaseException:
+        if recorder is not None:
+            recorder.abort()
+        raise
+    finally:
+        backend.deactivate()
+        backend.close()
+    distance = float((hold_start - start) @ up)
+    creep_mm = float(np.linalg.norm(end - hold_start) * 1000.0)
+    safety = backend.safety
+    warnings = backend.warnings()
+    success = (
+        abs(distance - DISTANCE_M) <= 0.02 and creep_mm < 1.0 and safety.falls == 0
+        and safety.total_violations == 0 and warnings == 0 and not drive.timed_out
+        and not hold.timed_out
+    )
+    return {
+        "scenario": "drive-wall",
+        "seed": options.seed,
+        "success": bool(success),
+        "falls": safety.falls,
+        "safety_violations": safety.total_violations,
+        "violations": dict(safety.violations),
+        "distance_m": distance,
+        "odometry_m": controller.driven_m,
+        "creep_mm": creep_mm,
+        "mujoco_warnings": warnings,
+        "sim_time_s": drive.sim_time_s + hold.sim_time_s,
+        "wall_time_s": drive.wall_time_s + hold.wall_time_s,
+        "record": options.record,
+    }
+
+
+class _UntilHold:
+    """Run the drive controller only until it starts holding."""
+
+    def __init__(self, controller: DriveStraight):
+        self.controller = controller
+
+    def update(self, obs):
+        return self.controller.update(obs)
+
+    @property
+    def done(self) -> bool:
+        return self.controller.phase.value != "drive"

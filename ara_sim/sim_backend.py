@@ -1,0 +1,183 @@
+"""`SimBackend`: the in-process twin behind the robot software's `Backend` protocol.
+
+Lifecycle as ros2_control: `configure()` compiles the world and (if enabled) the camera,
+`activate()` arms it, then each `write(command)` applies the command and integrates the physics
+for one control period (a fixed number of physics steps); `read()` reports the sensors. A depth
+frame is rendered only on the first tick at or after it falls due (30 Hz). Every tick the
+`SafetyMonitor` checks the invariants on the twin's ground truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ara_sim import ConfigError
+from ara_sim.camera import DepthCamera
+from ara_sim.magnets import MagnetLaw
+from ara_sim.safety import SafetyMonitor
+from ara_sim.twin import LowLevelConfig, Twin
+from ara_sim.xtion import XtionModel
+from controllers.hardware import (
+    FEET,
+    WHEELS,
+    BackendError,
+    Command,
+    CommandError,
+    FootState,
+    Observation,
+)
+from scenes.world import ROBOT_PREFIX, PhysicsOptions, SceneSpec
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """How the twin runs: rates, camera, noise; defaults are the real robot's."""
+
+    control_period_s: float = 0.02  # 50 Hz control loop
+    camera: bool = False
+    camera_rate_hz: float | None = None  # None: the sensor's own 30 Hz
+    sensor: XtionModel = XtionModel()
+    gap_noise_m: float = 0.00005  # VL6180X range noise after the firmware's Kalman filter
+    seed: int = 0
+    physics: PhysicsOptions = PhysicsOptions()
+    low_level: LowLevelConfig = LowLevelConfig()
+    magnet_law: MagnetLaw = MagnetLaw()
+    magnet_scale: tuple[float, float] = (1.0, 1.0)
+    gravity_scale: float = 1.0
+
+    def validate(self) -> None:
+        steps = self.control_period_s / self.physics.timestep_s
+        if self.control_period_s <= 0 or abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+            raise ConfigError(
+                f"control period {self.control_period_s} s must be a positive multiple of the "
+                f"physics step {self.physics.timestep_s} s"
+            )
+        if not all(0.0 <= s <= 1.3 for s in self.magnet_scale):
+            raise ConfigError(f"magnet_scale {self.magnet_scale} out of range [0, 1.3]")
+
+
+class SimBackend:
+    """The twin as a `Backend` (see controllers.hardware)."""
+
+    def __init__(self, spec: SceneSpec, config: SimConfig | None = None):
+        self.spec = spec
+        self.config = config or SimConfig()
+        self.config.validate()
+        self.control_period_s = self.config.control_period_s
+        self.twin: Twin | None = None
+        self.camera: DepthCamera | None = None
+        self.safety: SafetyMonitor | None = None
+        self.active = False
+        self._next_frame_s = 0.0
+        self._rng = np.random.default_rng([self.config.seed, 0xB4C])
+        self.ticks = 0
+
+    # ------------------------------------------------------------------ lifecycle
+    def configure(self) -> None:
+        cfg = self.config
+        self.twin = Twin(self.spec, cfg.physics, cfg.low_level, cfg.magnet_law)
+        self.twin.magnets.scale = list(cfg.magnet_scale)
+        if cfg.gravity_scale != 1.0:
+            self.twin.model.opt.gravity[:] = np.array([0, 0, -9.81]) * cfg.gravity_scale
+        self._steps = round(cfg.control_period_s / cfg.physics.timestep_s)
+        if cfg.camera:
+            self.camera = DepthCamera(self.twin, cfg.sensor, cfg.seed)
+        self.safety = SafetyMonitor(self.twin)
+        m = self.twin.model
+        p = ROBOT_PREFIX
+
+        def adr(name: str) -> int:
+            return int(m.sensor_adr[m.sensor(f"{p}{name}").id])
+
+        self._adr = {
+            "jpos": [adr(f"joint{i}_pos") for i in range(1, 7)],
+            "jvel": [adr(f"joint{i}_vel") for i in range(1, 7)],
+            "enc": [adr(f"{w}_wheel_enc") for w in WHEELS],
+            "wvel": [adr(f"{w}_wheel_vel") for w in WHEELS],
+            "quat": [adr(f"{f}_imu_quat") for f in FEET],
+            "gyro": [adr(f"{f}_imu_gyro") for f in FEET],
+            "acc": [adr(f"{f}_imu_accel") for f in FEET],
+            "force": [adr(f"{f}_array_force") for f in FEET],
+        }
+
+    def activate(self) -> None:
+        if self.twin is None:
+            raise BackendError("activate() before configure()")
+        self.active = True
+        self._next_frame_s = self.twin.time_s
+
+    def deactivate(self) -> None:
+        if self.twin is not None:
+            self.twin.set_wheel_speeds(np.zeros(4))
+        self.active = False
+
+    def close(self) -> None:
+        if self.camera is not None:
+            self.camera.close()
+            self.camera = None
+
+    # ------------------------------------------------------------------ cycle
+    def read(self) -> Observation:
+        if self.twin is None:
+            raise BackendError("read() before configure()")
+        tw = self.twin
+        sd = tw.data.sensordata
+        a = self._adr
+        feet = []
+        for k in range(2):
+            gap = tw.measured_gap(k)
+            if np.isfinite(gap):
+                gap += float(self._rng.normal(0.0, self.config.gap_noise_m))
+            f = a["force"][k]
+            force = float(np.linalg.norm(sd[f + 1 : f + 4])) if sd[f] > 0 else 0.0
+            w = (2 * k, 2 * k + 1)
+            feet.append(FootState(
+                magnet_mode=tw.modes[k],
+                gap_m=gap,
+                contact_force_n=force,
+                wheel_angle_rad=(float(sd[a["enc"][w[0]]]), float(sd[a["enc"][w[1]]])),
+                wheel_speed_rad_s=(float(sd[a["wvel"][w[0]]]), float(sd[a["wvel"][w[1]]])),
+                imu_quat_wxyz=tuple(float(v) for v in sd[a["quat"][k] : a["quat"][k] + 4]),
+                imu_gyro_rad_s=tuple(float(v) for v in sd[a["gyro"][k] : a["gyro"][k] + 3]),
+                imu_accel_m_s2=tuple(float(v) for v in sd[a["acc"][k] : a["acc"][k] + 3]),
+            ))
+        depth = None
+        if self.camera is not None and tw.time_s + 1e-9 >= self._next_frame_s:
+            depth = self.camera.render()
+            self._next_frame_s += 1.0 / (self.config.camera_rate_hz or self.config.sensor.rate_hz)
+        return Observation(
+            time_s=tw.time_s,
+            joint_pos_rad=tuple(float(sd[i]) for i in a["jpos"]),
+            joint_vel_rad_s=tuple(float(sd[i]) for i in a["jvel"]),
+            feet=(feet[0], feet[1]),
+            depth=depth,
+        )
+
+    def write(self, command: Command) -> None:
+        if not self.active or self.twin is None:
+            raise BackendError("write() on a backend that is not active")
+        if not isinstance(command, Command):
+            raise CommandError(f"expected a Command, got {type(command).__name__}")
+        tw = self.twin
+        tw.set_wheel_speeds(np.asarray(command.wheel_speed_rad_s))
+        if command.joint_target_rad is not None:
+            tw.set_joint_targets(np.asarray(command.joint_target_rad))
+        tw.set_magnet_modes(command.magnet_modes)
+        tw.step(self._steps)
+        self.ticks += 1
+        self.safety.check(command)
+
+    # ------------------------------------------------------------------ truth (twin side only)
+    def warnings(self) -> int:
+        """Number of MuJoCo warnings raised so far (instability, contact overflow, ...)."""
+        return int(sum(w.number for w in self.twin.data.warning))
+
+    def energy_ok(self) -> bool:
+        return bool(np.all(np.isfinite(self.twin.data.qacc)))
+
+
+def mj_warning_names(data: mujoco.MjData) -> list[str]:
+    return [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number > 0]

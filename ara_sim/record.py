@@ -147,6 +147,9 @@ class Recorder:
                                  columns=rr.Scalars.columns(scalars=np.asarray(values)))
         rec.flush()
         rec.disconnect()
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(self.tmp, 0o666 & ~umask)
         os.replace(self.tmp, self.path)
         return self.path
 

@@ -62,137 +62,116 @@ def estimate_width(xy: np.ndarray, cell_m: float) -> float:
 
 
 def decompose(
-    xy: np.ndarray, seed: int = 0, cell_m: float = 0.02, min_support: float = 0.5,
+    xy: np.ndarray, seed: int = 0, cell_m: float = 0.02, hypotheses: int = 200,
 ) -> tuple[np.ndarray, list[str]]:
     """Labels (N,) and kinds ("bar" / "cross") per label of a projected structure cloud."""
     rng = np.random.default_rng(seed)
-    w = estimate_width(xy, cell_m)
-    votes = _line_votes(xy, w, cell_m)
+    ridge_xy, half_w = _ridge(xy, cell_m)
+    w = float(2 * np.median(half_w) - cell_m) if len(half_w) else 3 * cell_m
+    min_inliers = max(6, int(np.ceil(0.5 * w / cell_m)))
+    free = np.ones(len(ridge_xy), dtype=bool)
     strips: list[Strip] = []
-    free = np.ones(len(votes), dtype=bool)
-    min_votes = max(3, int(min_support * w * w / cell_m**2))
-    while free.sum() >= min_votes:
-        voters = _densest_line(votes, free, w, rng)
-        if voters.size < min_votes:
+    for _ in range(12):
+        if free.sum() < min_inliers:
             break
-        free[voters] = False
-        strip = _fit_strip(xy, votes[voters], w, cell_m)
-        if strip is not None:
+        inliers = _ridge_line(ridge_xy, half_w, free, cell_m, rng, hypotheses)
+        if inliers.size < min_inliers:
+            break
+        free[inliers] = False
+        strip = _fit_strip(xy, ridge_xy[inliers], half_w[inliers], cell_m)
+        if strip is not None and _fill(xy, strip, cell_m) >= 0.6:
             strips.append(strip)
     claimed = np.full(len(xy), -1)
-    for k, strip in enumerate(strips):
-        claimed[(claimed < 0) & _in_strip(xy, strip, 1.5 * cell_m)] = k
-    return _label(xy, claimed, strips, cell_m)
+    kept: list[Strip] = []
+    for strip in strips:
+        mine = (claimed < 0) & _in_strip(xy, strip, 1.5 * cell_m)
+        if mine.sum() >= 0.5 * w * w * len(xy) / _occupied_area(xy, cell_m):
+            claimed[mine] = len(kept)
+            kept.append(strip)
+    return _label(xy, claimed, kept, cell_m)
 
 
-def _line_votes(xy: np.ndarray, w: float, cell: float) -> np.ndarray:
-    """Per occupied raster cell with a bar-like neighbourhood: (theta, rho, x_c, y_c).
-
-    The first and second moments of the occupancy in a disc of radius 1.2 w (FFT convolution)
-    give each cell's local axis; moving each cell across that axis to its neighbourhood's mean,
-    four times, brings it onto the centre line of its bar, so a bar's cells vote for one line.
-    """
-    from scipy.signal import fftconvolve
-
+def _ridge(xy: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (M, 2) and distance-to-edge values (M,) [m] of the distance transform's ridge:
+    occupied cells not lower than any of their 8 neighbours, the centre lines of the bars."""
     origin = xy.min(axis=0) - 2 * cell
     ij = np.floor((xy - origin) / cell).astype(np.int64)
-    grid = np.zeros(tuple(ij.max(axis=0) + 3), dtype=float)
-    grid[ij[:, 0], ij[:, 1]] = 1.0
-    grid = ndimage.binary_closing(grid > 0, structure=np.ones((3, 3), bool)).astype(float)
-    gx, gy = np.meshgrid((np.arange(grid.shape[0]) + 0.5) * cell,
-                         (np.arange(grid.shape[1]) + 0.5) * cell, indexing="ij")
-    r = int(np.ceil(1.2 * w / cell))
-    kx, ky = np.mgrid[-r:r + 1, -r:r + 1]
-    kernel = ((kx**2 + ky**2) <= r * r).astype(float)
-    moments = [fftconvolve(grid * f, kernel, mode="same")
-               for f in (1.0, gx, gy, gx * gx, gx * gy, gy * gy)]
-    m0 = np.maximum(moments[0], 1e-9)
-    mx, my = moments[1] / m0, moments[2] / m0
-    cxx = moments[3] / m0 - mx**2
-    cxy = moments[4] / m0 - mx * my
-    cyy = moments[5] / m0 - my**2
-    occ = np.argwhere(grid > 0)
-    a, b, c = cxx[occ[:, 0], occ[:, 1]], cxy[occ[:, 0], occ[:, 1]], cyy[occ[:, 0], occ[:, 1]]
-    half_tr = (a + c) / 2
-    root = np.sqrt(np.maximum(((a - c) / 2) ** 2 + b**2, 0.0))
-    lam1, lam2 = half_tr + root, half_tr - root
-    theta = np.mod(0.5 * np.arctan2(2 * b, a - c), np.pi)
-    linear = lam2 <= 0.35 * np.maximum(lam1, 1e-12)
-    normal = np.stack([-np.sin(theta), np.cos(theta)], axis=1)
-    pos = (occ + 0.5) * cell
-    shape = np.array(grid.shape)
-    for _ in range(4):
-        k = np.clip(np.floor(pos / cell).astype(np.int64), 0, shape - 1)
-        shift = np.stack([mx[k[:, 0], k[:, 1]], my[k[:, 0], k[:, 1]]], axis=1) - pos
-        pos = pos + normal * np.einsum("ij,ij->i", shift, normal)[:, None]
-    rho = np.einsum("ij,ij->i", pos, normal)
-    out = np.column_stack([theta, rho, pos + origin])[linear]
-    return out
+    grid = np.zeros(tuple(ij.max(axis=0) + 3), dtype=bool)
+    grid[ij[:, 0], ij[:, 1]] = True
+    grid = ndimage.binary_closing(grid, structure=np.ones((3, 3), bool))
+    edt = ndimage.distance_transform_edt(grid) * cell
+    ridge = grid & (edt >= ndimage.maximum_filter(edt, size=3) - 0.5 * cell) & (edt > 1.5 * cell)
+    cells = np.argwhere(ridge)
+    return origin + (cells + 0.5) * cell, edt[ridge]
 
 
-def _densest_line(votes: np.ndarray, free: np.ndarray, w: float, rng) -> np.ndarray:
-    """Indices of the free votes around the densest (theta, rho) mode."""
+def _ridge_line(pts, half_w, free, cell, rng, k) -> np.ndarray:
+    """Indices of the free ridge points on the line that holds most of them (RANSAC); ridge
+    points whose half-width is off the line's median (bent by a junction) are dropped."""
     idx = np.flatnonzero(free)
-    theta, rho = votes[idx, 0], votes[idx, 1]
-    n_t = 60
-    t_bin = np.minimum((theta / np.pi * n_t).astype(int), n_t - 1)
-    r_step = w / 4
-    r_bin = np.floor((rho - rho.min()) / r_step).astype(int)
-    hist = np.zeros((n_t, r_bin.max() + 1))
-    np.add.at(hist, (t_bin, r_bin), 1.0)
-    hist = ndimage.uniform_filter(hist, size=3, mode=("wrap", "constant"))
-    ti, ri = np.unravel_index(np.argmax(hist), hist.shape)
-    t0 = (ti + 0.5) * np.pi / n_t
-    sel = idx[np.flatnonzero((t_bin == ti) & (r_bin == ri))]
-    if sel.size:
-        t0 = votes[sel[np.argmin(np.abs(votes[sel, 0] - t0))], 0]
-    d_t = np.abs(theta - t0)
-    wrapped = d_t > np.pi / 2
-    d_t = np.where(wrapped, np.pi - d_t, d_t)
-    # the same line seen across theta = 0 / pi has the opposite rho
-    n0 = np.array([-np.sin(t0), np.cos(t0)])
-    rho0 = np.median(votes[idx, 2:4][d_t <= np.radians(4)] @ n0) if (d_t <= np.radians(4)).any() \
-        else 0.0
-    near = (d_t <= np.radians(8)) & (np.abs(votes[idx, 2:4] @ n0 - rho0) <= w / 4)
-    del rng
-    return idx[near]
+    p = pts[idx]
+    a = p[rng.integers(0, len(p), k)]
+    b = p[rng.integers(0, len(p), k)]
+    d = b - a
+    length = np.linalg.norm(d, axis=1)
+    ok = length >= 3 * cell
+    if not ok.any():
+        return np.empty(0, dtype=int)
+    d, a = d[ok] / length[ok, None], a[ok]
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    dist = np.abs(p @ n.T - np.einsum("ij,ij->i", a, n))
+    best = int(np.argmax((dist <= 1.5 * cell).sum(axis=0)))
+    inl = dist[:, best] <= 1.5 * cell
+    for _ in range(2):
+        if inl.sum() < 2:
+            break
+        inl &= np.abs(half_w[idx] - np.median(half_w[idx][inl])) <= cell
+        if inl.sum() < 2:
+            break
+        q = p[inl]
+        c = q.mean(axis=0)
+        axis = np.linalg.svd(q - c, full_matrices=False)[2][0]
+        nn = np.array([-axis[1], axis[0]])
+        inl = np.abs((p - c) @ nn) <= 1.5 * cell
+    return idx[inl]
 
 
-def _fit_strip(xy: np.ndarray, votes: np.ndarray, w: float, cell: float) -> Strip | None:
-    """The strip of one line's votes (M, 4): axis from their angles, width from the points."""
-    if len(votes) < 3:
+def _fit_strip(xy: np.ndarray, centres: np.ndarray, half_w: np.ndarray, cell: float) -> Strip | None:
+    """The strip through ridge points `centres` (M, 2) with half-widths `half_w` (M,)."""
+    if len(centres) < 2:
         return None
-    centres = votes[:, 2:4]
-    phi = np.angle(np.mean(np.exp(2j * votes[:, 0]))) / 2
-    d = np.array([np.cos(phi), np.sin(phi)])
-    n = np.array([-d[1], d[0]])
-    mean = centres.mean(axis=0)
-    mean = mean + n * float(np.median((centres - mean) @ n))
-    step = max(w / 2, 2 * cell)
-    centre, width = mean, 0.8 * w
-    for _ in range(3):
-        lo_s, hi_s = _along_extent(xy, centre, d, width, cell)
-        rel = xy - centre
-        s, t = rel @ d, rel @ n
-        band = (np.abs(t) <= 0.75 * max(width, 0.8 * w)) & (s >= lo_s) & (s <= hi_s)
-        if band.sum() < 10:
-            return None
-        slot = np.floor((s[band] - lo_s) / step).astype(int)
-        order = np.argsort(slot, kind="stable")
-        slot, tb = slot[order], t[band][order]
-        starts = np.flatnonzero(np.r_[True, np.diff(slot) > 0])
-        sizes = np.diff(np.r_[starts, slot.size])
-        keep = (sizes >= 5) & (slot[starts] > 0) & (slot[starts] < slot.max())
-        if not keep.any():
-            keep = sizes >= 1
-        lo = np.minimum.reduceat(tb, starts)[keep]
-        hi = np.maximum.reduceat(tb, starts)[keep]
-        extent = hi - lo
-        width = float(np.percentile(extent, 30) + cell / 1.5)
-        typical = extent <= 1.2 * width
-        centre = centre + n * float(np.median(((lo + hi) / 2)[typical]))
-    s0, s1 = _along_extent(xy, centre, d, width, cell)
-    return Strip(centre, d, width, s0, s1)
+    c = centres.mean(axis=0)
+    d = np.linalg.svd(centres - c, full_matrices=False)[2][0]
+    width = float(2 * np.median(half_w) - cell)
+    ridge_s = (centres - c) @ d
+    for _ in range(3):  # refine the axis on the points beside the ridge (clear of junctions)
+        rel = xy - c
+        near = (np.abs(rel @ np.array([-d[1], d[0]])) <= 0.75 * width) & (rel @ d >= ridge_s.min()) \
+            & (rel @ d <= ridge_s.max())
+        if near.sum() < 10:
+            break
+        c_new = xy[near].mean(axis=0)
+        d_new = np.linalg.svd(xy[near] - c_new, full_matrices=False)[2][0]
+        d = d_new if d_new @ d >= 0 else -d_new
+        c = c_new
+        ridge_s = (centres - c) @ d
+    s0, s1 = _along_extent(xy, c, d, width, cell)
+    s0, s1 = max(s0, float(ridge_s.min()) - width), min(s1, float(ridge_s.max()) + width)
+    if s1 - s0 < width / 2:
+        return None
+    return Strip(c, d, width, s0, s1)
+
+
+def _fill(xy: np.ndarray, strip: Strip, cell: float) -> float:
+    """Fraction of the strip's cells that hold points."""
+    inside = xy[_in_strip(xy, strip, 0.0)]
+    if len(inside) == 0:
+        return 0.0
+    rel = inside - strip.point
+    s = np.floor((rel @ strip.direction - strip.s0_m) / cell).astype(np.int64)
+    t = np.floor((rel @ strip.normal + strip.width_m / 2) / cell).astype(np.int64)
+    n_cells = max(1.0, np.ceil((strip.s1_m - strip.s0_m) / cell) * np.ceil(strip.width_m / cell))
+    return len(np.unique(s * 100003 + t)) / n_cells
 
 
 def _occupied_area(xy: np.ndarray, cell_m: float) -> float:

@@ -9,10 +9,10 @@ lies on steel. Two modes:
   the first projected footprint corner; here every projected point (foot corners, points along
   the foot edges, wheels) must pass.
 - `robust` (default): exact even-odd ray crossing on the ordered outline rings (exterior and
-  holes), and for a configuration additionally no outline segment may cut into a foot (a
-  Liang-Barsky clip in each foot's frame), so the whole foot rectangle is on steel, not just
-  its sample points. Departure: the thesis has no ordered outline; perception's Algorithm 1
-  (boundary) provides one.
+  holes); a configuration is free when each foot's centre is on steel and no outline segment
+  cuts into the foot (a Liang-Barsky clip in the foot's frame), so the whole foot rectangle is
+  on steel, not just sample points (wheels reaching past the feet are tested as points).
+  Departure: the thesis has no ordered outline; perception's Algorithm 1 (boundary) gives one.
 
 Without per-cluster `regions`, the faithful mode uses the whole outline as one boundary.
 """
@@ -84,6 +84,8 @@ class FreeSpace:
         segs = _rings(self.polygon)
         self._a, self._b = segs[:, 0], segs[:, 1]
         self._local = self.footprint.points(edge_points)
+        self._feet = self.footprint.foot_centres
+        self._anchors = np.concatenate([self._feet, _outside_feet(self.footprint)])
         if self.mode is Mode.FAITHFUL:
             shapes = list(regions) if regions is not None else [self.polygon]
             boundaries = [_boundary_points(r, boundary_spacing_m) for r in shapes]
@@ -107,9 +109,14 @@ class FreeSpace:
         poses = np.atleast_2d(np.asarray(poses, float))
         if poses.shape[-1] != 3 or not np.isfinite(poses).all():
             raise MotionPlanError(f"poses must be finite (N, 3) (x, y, yaw), got {poses.shape}")
-        pts = to_world(self._local, poses)
-        ok = self.contains_points(pts.reshape(-1, 2)).reshape(pts.shape[:2]).all(axis=1)
-        if self.mode is Mode.ROBUST and ok.any():
+        if self.mode is Mode.FAITHFUL:
+            pts = to_world(self._local, poses)
+            return self._centre_closest(pts.reshape(-1, 2)).reshape(pts.shape[:2]).all(axis=1)
+        # A foot is on steel iff its centre is and no outline segment cuts into it; wheels
+        # reaching past the feet are checked as points.
+        pts = to_world(self._anchors, poses)
+        ok = self._crossing(pts.reshape(-1, 2)).reshape(pts.shape[:2]).all(axis=1)
+        if ok.any():
             ok[ok] = ~self._cuts_feet(poses[ok])
         return ok
 
@@ -128,25 +135,21 @@ class FreeSpace:
     def _cuts_feet(self, poses: np.ndarray) -> np.ndarray:
         """Shape (N,) bool: does any outline segment pass through the inside of either foot."""
         hx, hy = self.footprint.half_extents
-        hx, hy = hx - 1e-9, hy - 1e-9
-        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        cut = np.zeros(poses.shape[0], bool)
-        for fx, fy in self.footprint.foot_centres:
-            ox = poses[:, 0] + c * fx - s * fy
-            oy = poses[:, 1] + s * fx + c * fy
-
-            x0, y0 = _to_frame(self._a, ox, oy, c, s)
-            x1, y1 = _to_frame(self._b, ox, oy, c, s)
-            lo, hi = np.zeros_like(x0), np.ones_like(x0)
-            for p0, d, h in ((x0, x1 - x0, hx), (y0, y1 - y0, hy)):
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    t1, t2 = (-h - p0) / d, (h - p0) / d
-                moving = d != 0
-                lo = np.where(moving, np.maximum(lo, np.minimum(t1, t2)), lo)
-                hi = np.where(moving, np.minimum(hi, np.maximum(t1, t2)), hi)
-                hi = np.where(~moving & (np.abs(p0) >= h), -1.0, hi)
-            cut |= (lo < hi).any(axis=1)
-        return cut
+        h = np.array([hx - 1e-9, hy - 1e-9])[None, None, :, None]
+        c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+        ends = []
+        for p in (self._a, self._b):  # segment ends in the robot frame, then in each foot's
+            dx, dy = p[None, :, 0] - poses[:, :1], p[None, :, 1] - poses[:, 1:2]
+            xy = np.stack([c * dx + s * dy, c * dy - s * dx], axis=1)  # (N, 2, S)
+            ends.append(xy[:, None] - self._feet[None, :, :, None])  # (N, feet, 2, S)
+        p0, d = ends[0], ends[1] - ends[0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t1, t2 = (-h - p0) / d, (h - p0) / d
+        moving = d != 0
+        lo = np.where(moving, np.minimum(t1, t2), -np.inf).max(axis=2).clip(min=0.0)
+        hi = np.where(moving, np.maximum(t1, t2), np.where(np.abs(p0) < h, np.inf, -np.inf))
+        hi = hi.min(axis=2).clip(max=1.0)
+        return (lo < hi).any(axis=(1, 2))
 
     def _centre_closest(self, xy: np.ndarray) -> np.ndarray:
         d_centres = np.linalg.norm(xy[:, None, :] - self._centres[None], axis=2)
@@ -163,11 +166,12 @@ class FreeSpace:
         return inside
 
 
-def _to_frame(p: np.ndarray, ox: np.ndarray, oy: np.ndarray, c: np.ndarray,
-              s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World points (S, 2) in the frames at (ox, oy) with heading cos c, sin s: (N, S) x and y."""
-    dx, dy = p[None, :, 0] - ox[:, None], p[None, :, 1] - oy[:, None]
-    return c[:, None] * dx + s[:, None] * dy, -s[:, None] * dx + c[:, None] * dy
+def _outside_feet(fp: Footprint) -> np.ndarray:
+    """Wheel contact points (with their radius) not inside a foot rectangle: (k, 2)."""
+    hx, hy = fp.half_extents
+    rel = np.abs(fp.wheels[:, None, :] - fp.foot_centres[None])
+    inside = ((rel[..., 0] + fp.wheel_radius_m <= hx) & (rel[..., 1] + fp.wheel_radius_m <= hy))
+    return fp.wheels[~inside.any(axis=1)]
 
 
 def _boundary_points(region: object, spacing: float) -> np.ndarray:

@@ -6,7 +6,7 @@ are checked every `resolution_m` (a centimetre: thin bars leave little room), th
 shortcut-smoothed by OMPL's path simplifier, interpolated, and every returned pose is checked
 again; a path with an invalid pose is re-planned, never returned. `member_poses` places start and
 goal of a route member on its centre line, heading along it, as near its ends as the footprint
-allows.
+allows; its sampling box is the member's, padded by the footprint radius.
 
 Departures from the thesis: it plans one edge at a time with RRT; here RRT-Connect is the
 default (`planner="rrt"` keeps plain RRT) and the planner is always named explicitly (OMPL's
@@ -40,7 +40,7 @@ class RRTParams:
     time_limit_s: float = 1.0
     resolution_m: float = 0.01
     range_m: float = 0.0  # 0: OMPL's default step of the tree
-    simplify_time_s: float = 0.05
+    shortcut: bool = True
     output_step_m: float = 0.02
     attempts: int = 3
     seed: int = 0
@@ -64,9 +64,12 @@ def _pose(p: object, name: str) -> np.ndarray:
 
 
 def plan_path(free_space: FreeSpace, start_pose: object, goal_pose: object,
-              params: RRTParams | None = None) -> Path | None:
+              params: RRTParams | None = None,
+              bounds: tuple[float, float, float, float] | None = None) -> Path | None:
     """Plan from `start_pose` to `goal_pose` (x, y, yaw) with the footprint on steel; None if
-    either end is off steel or no path is found within the time limit."""
+    either end is off steel or no path is found within the time limit.
+
+    bounds: (x0, y0, x1, y1) [m] of the sampled positions; default the outline's bounds."""
     p = params or RRTParams()
     if p.planner not in PLANNERS:
         raise MotionPlanError(f"unknown planner {p.planner!r} (choose from {', '.join(PLANNERS)})")
@@ -79,12 +82,12 @@ def plan_path(free_space: FreeSpace, start_pose: object, goal_pose: object,
         _SEEDED.append(p.seed)
     t0 = time.perf_counter()
     space = ob.SE2StateSpace()
-    bounds = ob.RealVectorBounds(2)
-    x0, y0, x1, y1 = free_space.bounds
+    box = ob.RealVectorBounds(2)
+    x0, y0, x1, y1 = bounds or free_space.bounds
     for axis, (lo, hi) in enumerate(((x0, x1), (y0, y1))):
-        bounds.setLow(axis, lo)
-        bounds.setHigh(axis, hi)
-    space.setBounds(bounds)
+        box.setLow(axis, float(lo))
+        box.setHigh(axis, float(hi))
+    space.setBounds(box)
     setup = og.SimpleSetup(space)
     setup.setStateValidityChecker(
         lambda s: free_space.valid_pose(s.getX(), s.getY(), s.getYaw()))
@@ -106,8 +109,11 @@ def plan_path(free_space: FreeSpace, start_pose: object, goal_pose: object,
         setup.clear()
         if not setup.solve(p.time_limit_s) or not setup.haveExactSolutionPath():
             continue
-        setup.simplifySolution(p.simplify_time_s)
         path = setup.getSolutionPath()
+        if p.shortcut:
+            simplifier = og.PathSimplifier(info)
+            simplifier.reduceVertices(path)
+            simplifier.ropeShortcutPath(path)
         length = float(path.length())
         path.interpolate(max(2, int(math.ceil(length / p.output_step_m)) + 1))
         poses = np.array([[s.getX(), s.getY(), s.getYaw()] for s in path.getStates()])
@@ -143,4 +149,7 @@ def plan_member(free_space: FreeSpace, p0: object, p1: object,
     start, goal = ends
     if np.allclose(start, goal):
         return Path(start[None, :], 0.0, 0.0, (params or RRTParams()).planner)
-    return plan_path(free_space, start, goal, params)
+    pad = free_space.footprint.radius() + 0.05
+    lo = np.minimum(start[:2], goal[:2]) - pad
+    hi = np.maximum(start[:2], goal[:2]) + pad
+    return plan_path(free_space, start, goal, params, bounds=(lo[0], lo[1], hi[0], hi[1]))

@@ -173,6 +173,14 @@ def layout(shape: str, seed: int, params: FlatBarParams | None = None) -> tuple[
     rng = np.random.default_rng([int(seed), SHAPES.index(shape)])
     thickness = _draw(rng, params.thickness_m)
     bars = _bars_for(shape, rng, params)
+    return bars, truth_from_bars(shape, int(seed), bars, thickness)
+
+
+def truth_from_bars(shape: str, seed: int, bars: list[BarRect], thickness: float,
+                    z_top: float | None = None, node_prefix: str = "n",
+                    bar_prefix: str = "b") -> SceneTruth:
+    """Exact ground truth of coplanar flat bars with their tops at `z_top` (default: thickness)."""
+    top = thickness if z_top is None else z_top
 
     # Junctions: where centre lines meet (merged within a few millimetres).
     junctions: list[np.ndarray] = []
@@ -201,7 +209,7 @@ def layout(shape: str, seed: int, params: FlatBarParams | None = None) -> tuple[
             if np.linalg.norm(np.asarray(n.pos) - pt) < 5e-3:
                 return n.id
         kind = "cross" if any(np.linalg.norm(j - pt) < 5e-3 for j in junctions) else "end"
-        nodes.append(GraphNode(f"n{len(nodes)}", (float(pt[0]), float(pt[1])), kind))
+        nodes.append(GraphNode(f"{node_prefix}{len(nodes)}", (float(pt[0]), float(pt[1])), kind))
         return nodes[-1].id
 
     nodes: list[GraphNode] = []
@@ -221,20 +229,20 @@ def layout(shape: str, seed: int, params: FlatBarParams | None = None) -> tuple[
             u, v = node_id(a, nodes), node_id(b, nodes)
             seg = BarRect(a, b, bar.width).polygon().intersection(rects[k]).difference(all_cross)
             region = max(getattr(seg, "geoms", [seg]), key=lambda g: g.area)
-            bar_id = f"b{len(truth_bars)}"
+            bar_id = f"{bar_prefix}{len(truth_bars)}"
             truth_bars.append(
                 Bar(bar_id, (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), bar.width,
-                    thickness, _ring(region))
+                    top, _ring(region))
             )
             edges.append(GraphEdge(u, v, float(np.linalg.norm(b - a)), bar_id))
 
     steel = unary_union(rects)
     surface = SteelSurface(
-        name="bars_top",
+        name=("bars_top" if bar_prefix == "b" else f"{bar_prefix}bars_top"),
         normal=(0.0, 0.0, 1.0),
-        offset=thickness,
-        outline=[[x, y, thickness] for x, y in _ring(steel)],
-        holes=[[[x, y, thickness] for x, y in list(h.coords)[:-1]] for h in steel.interiors],
+        offset=top,
+        outline=[[x, y, top] for x, y in _ring(steel)],
+        holes=[[[x, y, top] for x, y in list(h.coords)[:-1]] for h in steel.interiors],
     )
     crosses = [
         CrossArea(f"c{i}", (float(junctions[i][0]), float(junctions[i][1])), _ring(poly))
@@ -257,10 +265,10 @@ def layout(shape: str, seed: int, params: FlatBarParams | None = None) -> tuple[
         cross_areas=crosses,
         nodes=nodes,
         edges=edges,
-        spawn={"pos": [float(spawn_xy[0]), float(spawn_xy[1]), thickness],
+        spawn={"pos": [float(spawn_xy[0]), float(spawn_xy[1]), top],
                "yaw": float(np.arctan2(heading[1], heading[0]))},
     )
-    return bars, truth
+    return truth
 
 
 def _ring(poly: Polygon) -> list[list[float]]:

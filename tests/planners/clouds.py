@@ -6,8 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import MultiLineString, Polygon
+from shapely import affinity
+from shapely.geometry import MultiLineString, Polygon, box
 
+from planners.footprint import Footprint
 from scenes.flat_bars import layout
 
 
@@ -59,3 +61,14 @@ def graph_scores(truth, segments: np.ndarray, outline: Polygon, step_m: float = 
         pts = a + f[:, None] * (b - a)
         on.append(float(np.mean(shapely.contains_xy(steel, pts[:, 0], pts[:, 1]))))
     return min(covered), min(on)
+
+
+def exact_pose_valid(outline, fp: Footprint, pose) -> bool:
+    """Both feet rectangles and all wheels covered by the outline, by shapely."""
+    x, y, yaw = pose
+    hx, hy = fp.half_extents
+    parts = [box(cx - hx, -hy, cx + hx, hy) for cx, _ in fp.foot_centres]
+    parts += [shapely.Point(w) for w in fp.wheels]
+    placed = [affinity.translate(affinity.rotate(p, yaw, origin=(0, 0), use_radians=True), x, y)
+              for p in parts]
+    return all(outline.buffer(1e-7).covers(p) for p in placed)

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
-from shapely import affinity
 from shapely.geometry import Polygon, box
 
 from planners.errors import FreeSpaceError, MotionPlanError
 from planners.footprint import Footprint
 from planners.free_space import FreeSpace
 from scenes.flat_bars import SHAPES, layout
+from tests.planners.clouds import exact_pose_valid
 
 
 def truth_polygons(shape: str, seed: int):
@@ -41,17 +41,6 @@ def test_points_against_exact_containment(shape, record_property):
     record_property("faithful_accuracy", float(np.mean(faithful == exact)))
     assert 0.9 <= np.mean(faithful == exact) < 1.0  # the thesis test errs near concave corners
     assert np.mean(faithful[~exact & far_outside]) < 0.1
-
-
-def exact_pose_valid(outline, fp: Footprint, pose) -> bool:
-    """Both feet rectangles and all wheels covered by the outline, by shapely."""
-    x, y, yaw = pose
-    hx, hy = fp.half_extents
-    parts = [box(cx - hx, -hy, cx + hx, hy) for cx, _ in fp.foot_centres]
-    parts += [shapely.Point(w) for w in fp.wheels]
-    placed = [affinity.translate(affinity.rotate(p, yaw, origin=(0, 0), use_radians=True), x, y)
-              for p in parts]
-    return all(outline.buffer(1e-7).covers(p) for p in placed)
 
 
 @pytest.mark.parametrize("shape", SHAPES)

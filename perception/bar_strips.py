@@ -81,6 +81,7 @@ def decompose(
         strip = _fit_strip(xy, ridge_xy[inliers], half_w[inliers], cell_m)
         if strip is not None and _fill(xy, strip, cell_m) >= 0.6:
             strips.append(strip)
+    strips = _clip_ends(strips, cell_m)
     claimed = np.full(len(xy), -1)
     kept: list[Strip] = []
     for strip in strips:
@@ -88,7 +89,37 @@ def decompose(
         if mine.sum() >= 0.5 * w * w * len(xy) / _occupied_area(xy, cell_m):
             claimed[mine] = len(kept)
             kept.append(strip)
-    return _label(xy, claimed, kept, cell_m)
+    return _label(xy, claimed, kept, cell_m, len(xy) / _occupied_area(xy, cell_m))
+
+
+def _clip_ends(strips: list[Strip], cell: float) -> list[Strip]:
+    """End each strip that runs into the middle of another at that one's centre line.
+
+    A bar butting into (or laid over) a through bar shows as a strip reaching the far edge of
+    the through bar, or beyond it at a shallow angle; the steel beyond the through bar's
+    centre line is the through bar's. A strip ends in another if it reaches less far past the
+    other's centre line than their overlap does; ends at another's own end (an L) are kept.
+    """
+    out = []
+    for i, a in enumerate(strips):
+        s0, s1 = a.s0_m, a.s1_m
+        for j, b in enumerate(strips):
+            sin = a.direction[0] * b.direction[1] - a.direction[1] * b.direction[0]
+            if i == j or abs(sin) < 0.2:
+                continue
+            off = b.point - a.point
+            s_x = (off[0] * b.direction[1] - off[1] * b.direction[0]) / sin
+            u_x = float((a.point + s_x * a.direction - b.point) @ b.direction)
+            if not (b.s0_m + a.width_m / 2 < u_x < b.s1_m - a.width_m / 2 and s0 < s_x < s1):
+                continue
+            cos = abs(float(a.direction @ b.direction))
+            reach = (b.width_m / 2 + a.width_m / 2 * cos) / abs(sin) + 2 * cell
+            if s_x - s0 <= reach and s_x - s0 < s1 - s_x:
+                s0 = s_x
+            elif s1 - s_x <= reach and s1 - s_x < s_x - s0:
+                s1 = s_x
+        out.append(Strip(a.point, a.direction, a.width_m, float(s0), float(s1)))
+    return out
 
 
 def _ridge(xy: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
@@ -200,7 +231,7 @@ def _along_extent(xy, p, d, width, cell) -> tuple[float, float]:
     return float(s[starts[j]]), float(s[stops[j]])
 
 
-def _label(xy, claimed, strips, cell) -> tuple[np.ndarray, list[str]]:
+def _label(xy, claimed, strips, cell, density) -> tuple[np.ndarray, list[str]]:
     labels = np.full(len(xy), -1)
     kinds: list[str] = []
     rects = [s.polygon(1.5 * cell) for s in strips]
@@ -213,7 +244,7 @@ def _label(xy, claimed, strips, cell) -> tuple[np.ndarray, list[str]]:
     crosses: list[Polygon] = []
     for piece in pieces:
         for k, c in enumerate(crosses):
-            if c.distance(piece) <= cell:
+            if c.distance(piece) <= max(cell, 0.25 * min(s.width_m for s in strips)):
                 crosses[k] = c.union(piece).convex_hull
                 break
         else:
@@ -226,13 +257,21 @@ def _label(xy, claimed, strips, cell) -> tuple[np.ndarray, list[str]]:
         mine = np.flatnonzero((claimed == k) & (labels < 0))
         if mine.size == 0:
             continue
-        s = np.sort((xy[mine] - strip.point) @ strip.direction)
-        order = np.argsort((xy[mine] - strip.point) @ strip.direction)
+        along = (xy[mine] - strip.point) @ strip.direction
+        order = np.argsort(along)
+        s = along[order]
         cuts = np.flatnonzero(np.diff(s) > max(3 * cell, 0.3 * strip.width_m)) + 1
+        # a member ends at the junction's centre, even where the junction's steel does not
+        # cut the strip across (the far half of a through bar at a T)
+        at = [float((np.asarray(c.centroid.coords[0]) - strip.point) @ strip.direction)
+              for c in crosses if c.intersects(rects[k])]
+        cuts = np.unique(np.concatenate([cuts, np.searchsorted(s, at)])).astype(int)
         for run in np.split(order, cuts):
+            if run.size == 0:
+                continue
             idx = mine[run]
             extent = np.ptp((xy[idx] - strip.point) @ strip.direction)
-            if extent < 0.5 * strip.width_m:
+            if extent < 0.5 * strip.width_m or idx.size < 0.25 * density * strip.width_m**2:
                 continue  # a scrap: it joins its nearest cluster below
             labels[idx] = len(kinds)
             kinds.append("bar")
@@ -242,4 +281,5 @@ def _label(xy, claimed, strips, cell) -> tuple[np.ndarray, list[str]]:
     if not known.all():
         _, nearest = cKDTree(xy[known]).query(xy[~known])
         labels[~known] = labels[known][nearest]
-    return labels, kinds
+    used, labels = np.unique(labels, return_inverse=True)
+    return labels, [kinds[k] for k in used]

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from ara_sim.twin import Twin
-from ara_sim.xtion import Backprojector, XtionModel
+from ara_sim.xtion import Backprojector, NoiseSource, XtionModel
 from controllers.hardware import DepthFrame
 from scenes.truth import SceneTruth
 from scenes.world import ROBOT_PREFIX, SceneSpec, compose, to_xml
@@ -47,18 +47,21 @@ class DepthCamera:
         m.vis.global_.offheight = max(m.vis.global_.offheight, self.sensor.height)
         self.renderer = mujoco.Renderer(m, self.sensor.height, self.sensor.width)
         self.renderer.enable_depth_rendering()
-        self.rng = np.random.default_rng([seed, 0x517])
+        self.rng = NoiseSource(np.random.default_rng([seed, 0x517]))
         self.extrinsics_error = np.eye(4)  # applied to the reported T_rb,c (a calibration fault)
         self._camera_to_base = self._design_camera_to_base()
-        self._backproject = Backprojector(self.sensor.intrinsics, (self.sensor.height, self.sensor.width))
+        self._backproject = Backprojector(
+            self.sensor.intrinsics, (self.sensor.height, self.sensor.width)
+        )
 
     def _design_camera_to_base(self) -> np.ndarray:
         """T_rb,c from the model's kinematics (the camera is fixed to the front foot)."""
         m, d = self.twin.model, self.twin.data
         mujoco.mj_kinematics(m, d)
         t_w_base = _homogeneous(d.xmat[self.base_body].reshape(3, 3), d.xpos[self.base_body])
-        t_w_cam = _homogeneous(d.cam_xmat[self.cam_id].reshape(3, 3) @ _OPTICAL_FROM_MJCAM,
-                               d.cam_xpos[self.cam_id])
+        t_w_cam = _homogeneous(
+            d.cam_xmat[self.cam_id].reshape(3, 3) @ _OPTICAL_FROM_MJCAM, d.cam_xpos[self.cam_id]
+        )
         return np.linalg.inv(t_w_base) @ t_w_cam
 
     @property
@@ -73,8 +76,11 @@ class DepthCamera:
         depth = self.sensor.apply(self.perfect_depth(), self.rng)
         pts = self._backproject(depth)
         return DepthFrame(
-            stamp_s=self.twin.time_s, points_camera_m=pts, camera_to_base=self.camera_to_base,
-            depth_m=depth, intrinsics=self.sensor.intrinsics,
+            stamp_s=self.twin.time_s,
+            points_camera_m=pts,
+            camera_to_base=self.camera_to_base,
+            depth_m=depth,
+            intrinsics=self.sensor.intrinsics,
         )
 
     def close(self) -> None:

@@ -33,15 +33,21 @@ class Recorder:
 
     def __init__(self, path: str | os.PathLike, twin, name: str = "ara-sim", seed: int = 0):
         self.path = check_writable(path)
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent)
+        fd, tmp = tempfile.mkstemp(
+            prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent
+        )
         os.close(fd)
         self.tmp = Path(tmp)
         self.twin = twin
         self.rec = rr.RecordingStream("ara-sim", recording_id=f"{name}-{seed}")
         self.rec.save(str(self.tmp))
         self.rec.send_recording_name(f"{name} seed {seed}")
-        self.rec.send_property("ara_sim", rr.AnyValues(rerun_sdk=rr.__version__, scenario=name,
-                                                        seed=seed, mujoco=mujoco.__version__))
+        self.rec.send_property(
+            "ara_sim",
+            rr.AnyValues(
+                rerun_sdk=rr.__version__, scenario=name, seed=seed, mujoco=mujoco.__version__
+            ),
+        )
         m = twin.model
         self.bodies = [b for b in range(m.nbody) if m.body(b).name.startswith("ara/")]
         self.times: list[float] = []
@@ -70,22 +76,57 @@ class Recorder:
         color = (np.asarray(m.geom_rgba[g]) * 255).astype(np.uint8)
         t = m.geom_type[g]
         if t == mujoco.mjtGeom.mjGEOM_BOX:
-            rec.log(path, rr.Boxes3D(half_sizes=[size], centers=[pos], quaternions=[quat],
-                                     colors=[color], fill_mode="solid"), static=True)
+            rec.log(
+                path,
+                rr.Boxes3D(
+                    half_sizes=[size],
+                    centers=[pos],
+                    quaternions=[quat],
+                    colors=[color],
+                    fill_mode="solid",
+                ),
+                static=True,
+            )
         elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
             # rerun capsules run along +z from the origin; MuJoCo's are centred
             zaxis = np.zeros(9)
             mujoco.mju_quat2Mat(zaxis, m.geom_quat[g])
             base = pos - zaxis.reshape(3, 3)[:, 2] * size[1]
-            rec.log(path, rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[base],
-                                        quaternions=[quat], colors=[color]), static=True)
+            rec.log(
+                path,
+                rr.Capsules3D(
+                    lengths=[2 * size[1]],
+                    radii=[size[0]],
+                    translations=[base],
+                    quaternions=[quat],
+                    colors=[color],
+                ),
+                static=True,
+            )
         elif t == mujoco.mjtGeom.mjGEOM_CYLINDER:
-            rec.log(path, rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], centers=[pos],
-                                         quaternions=[quat], colors=[color]), static=True)
+            rec.log(
+                path,
+                rr.Cylinders3D(
+                    lengths=[2 * size[1]],
+                    radii=[size[0]],
+                    centers=[pos],
+                    quaternions=[quat],
+                    colors=[color],
+                ),
+                static=True,
+            )
         elif t == mujoco.mjtGeom.mjGEOM_PLANE:
             half = size[:2] if size[0] > 0 else (5.0, 5.0)
-            rec.log(path, rr.Boxes3D(half_sizes=[[half[0], half[1], 0.0005]], centers=[pos],
-                                     colors=[color], fill_mode="solid"), static=True)
+            rec.log(
+                path,
+                rr.Boxes3D(
+                    half_sizes=[[half[0], half[1], 0.0005]],
+                    centers=[pos],
+                    colors=[color],
+                    fill_mode="solid",
+                ),
+                static=True,
+            )
         elif t == mujoco.mjtGeom.mjGEOM_MESH:
             mesh = m.geom_dataid[g]
             v0, nv = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
@@ -93,8 +134,15 @@ class Recorder:
             rot = np.zeros(9)
             mujoco.mju_quat2Mat(rot, m.geom_quat[g])
             verts = m.mesh_vert[v0 : v0 + nv] @ rot.reshape(3, 3).T + pos
-            rec.log(path, rr.Mesh3D(vertex_positions=verts, triangle_indices=m.mesh_face[f0 : f0 + nf],
-                                    albedo_factor=color), static=True)
+            rec.log(
+                path,
+                rr.Mesh3D(
+                    vertex_positions=verts,
+                    triangle_indices=m.mesh_face[f0 : f0 + nf],
+                    albedo_factor=color,
+                ),
+                static=True,
+            )
 
     # --------------------------------------------------------------- per tick
     def log_tick(self, obs: Observation, command: Command) -> None:
@@ -117,11 +165,22 @@ class Recorder:
         rec.set_time("sim_time", duration=frame.stamp_s)
         fx, fy, cx, cy = frame.intrinsics
         h, w = frame.depth_m.shape
-        rec.log("world/robot/front_foot/camera", rr.Transform3D(
-            translation=frame.camera_to_base[:3, 3], mat3x3=frame.camera_to_base[:3, :3]))
-        rec.log("world/robot/front_foot/camera", rr.Pinhole(
-            focal_length=[fx, fy], principal_point=[cx, cy], width=w, height=h,
-            camera_xyz=rr.ViewCoordinates.RDF))
+        rec.log(
+            "world/robot/front_foot/camera",
+            rr.Transform3D(
+                translation=frame.camera_to_base[:3, 3], mat3x3=frame.camera_to_base[:3, :3]
+            ),
+        )
+        rec.log(
+            "world/robot/front_foot/camera",
+            rr.Pinhole(
+                focal_length=[fx, fy],
+                principal_point=[cx, cy],
+                width=w,
+                height=h,
+                camera_xyz=rr.ViewCoordinates.RDF,
+            ),
+        )
         depth_mm = np.round(frame.depth_m * 1000.0).astype(np.uint16)
         rec.log("world/robot/front_foot/camera", rr.DepthImage(depth_mm, meter=1000.0))
 
@@ -138,13 +197,18 @@ class Recorder:
             poses = np.asarray(self.poses)
             for i, body in enumerate(self.bodies):
                 rec.send_columns(
-                    f"world/robot/{self._body_path(body)}", indexes=[times],
-                    columns=rr.Transform3D.columns(translation=poses[:, i, :3],
-                                                   quaternion=_quat_xyzw(poses[:, i, 3:])),
+                    f"world/robot/{self._body_path(body)}",
+                    indexes=[times],
+                    columns=rr.Transform3D.columns(
+                        translation=poses[:, i, :3], quaternion=_quat_xyzw(poses[:, i, 3:])
+                    ),
                 )
             for name, values in self.series.items():
-                rec.send_columns(f"plots/{name}", indexes=[times],
-                                 columns=rr.Scalars.columns(scalars=np.asarray(values)))
+                rec.send_columns(
+                    f"plots/{name}",
+                    indexes=[times],
+                    columns=rr.Scalars.columns(scalars=np.asarray(values)),
+                )
         rec.flush()
         rec.disconnect()
         umask = os.umask(0)

@@ -84,7 +84,8 @@ class SafetyMonitor:
         if np.any(touching & ~self.steel_geom[np.maximum(wheel_other, 0)]):
             self._violate("wheel_off_steel")
         robot_steel = active & (
-            (self.robot_geom[g1] & self.steel_geom[g2]) | (self.robot_geom[g2] & self.steel_geom[g1])
+            (self.robot_geom[g1] & self.steel_geom[g2])
+            | (self.robot_geom[g2] & self.steel_geom[g1])
         )
         attached = bool(np.any(robot_steel)) or any(np.isfinite(tw.magnets.gap_m))
         dof = tw.model.jnt_dofadr[tw.model.body_jntadr[tw.model.body_rootid[tw.root_body]]]

@@ -134,16 +134,18 @@ class SimBackend:
             f = a["force"][k]
             force = float(np.linalg.norm(sd[f + 1 : f + 4])) if sd[f] > 0 else 0.0
             w = (2 * k, 2 * k + 1)
-            feet.append(FootState(
-                magnet_mode=tw.modes[k],
-                gap_m=gap,
-                contact_force_n=force,
-                wheel_angle_rad=(float(sd[a["enc"][w[0]]]), float(sd[a["enc"][w[1]]])),
-                wheel_speed_rad_s=(float(sd[a["wvel"][w[0]]]), float(sd[a["wvel"][w[1]]])),
-                imu_quat_wxyz=tuple(float(v) for v in sd[a["quat"][k] : a["quat"][k] + 4]),
-                imu_gyro_rad_s=tuple(float(v) for v in sd[a["gyro"][k] : a["gyro"][k] + 3]),
-                imu_accel_m_s2=tuple(float(v) for v in sd[a["acc"][k] : a["acc"][k] + 3]),
-            ))
+            feet.append(
+                FootState(
+                    magnet_mode=tw.modes[k],
+                    gap_m=gap,
+                    contact_force_n=force,
+                    wheel_angle_rad=(float(sd[a["enc"][w[0]]]), float(sd[a["enc"][w[1]]])),
+                    wheel_speed_rad_s=(float(sd[a["wvel"][w[0]]]), float(sd[a["wvel"][w[1]]])),
+                    imu_quat_wxyz=tuple(float(v) for v in sd[a["quat"][k] : a["quat"][k] + 4]),
+                    imu_gyro_rad_s=tuple(float(v) for v in sd[a["gyro"][k] : a["gyro"][k] + 3]),
+                    imu_accel_m_s2=tuple(float(v) for v in sd[a["acc"][k] : a["acc"][k] + 3]),
+                )
+            )
         depth = None
         if self.camera is not None and tw.time_s + 1e-9 >= self._next_frame_s:
             depth = self.camera.render()

@@ -34,7 +34,9 @@ class LowLevelConfig:
     gap_gain_per_s: float = 8.0  # untouched: integral gain of the gap loop on the range sensor
     gap_sensor_offset_m: float = 0.0005  # the range sensor sits 0.5 mm inside the array
     wheel_accel_rad_s2: float = 40.0  # the wheel loop's set-point slew rate
-    settle_s: float = 0.3  # at reset the robot settles where it was placed; then the clock is zeroed
+    settle_s: float = (
+        0.3  # at reset the robot settles where it was placed; then the clock is zeroed
+    )
 
     def lift_height(self, mode: MagnetMode) -> float:
         return {
@@ -170,7 +172,9 @@ class Twin:
                     goal = z + min(max(trim, -max_dz), max_dz)
             if z != goal:
                 z_new = z + min(max(goal - z, -max_dz), max_dz)
-                m.eq_data[self.lift_eq[k], 0] = min(max(z_new, self.lift_range[0]), self.lift_range[1])
+                m.eq_data[self.lift_eq[k], 0] = min(
+                    max(z_new, self.lift_range[0]), self.lift_range[1]
+                )
         wheels = d.ctrl[self.wheel_act]
         max_dw = ll.wheel_accel_rad_s2 * period
         d.ctrl[self.wheel_act] = wheels + np.clip(self.wheel_target - wheels, -max_dw, max_dw)

@@ -99,6 +99,29 @@ class Backprojector:
         return out
 
 
+class NoiseSource:
+    """A seeded stand-in for `np.random.Generator` in the per-frame hot path.
+
+    Normal deviates are drawn from a pool (2**21 values, made once from the generator) at a
+    random offset per frame: one frame's noise is still i.i.d. N(0, 1); consecutive frames reuse
+    the pool at different offsets. It saves about 2 ms of a 640 x 480 frame.
+    """
+
+    def __init__(self, rng: np.random.Generator, pool_size: int = 1 << 21):
+        self.rng = rng
+        self.pool = rng.standard_normal(pool_size, dtype=np.float32)
+
+    def random(self, shape: tuple[int, ...], dtype=np.float32) -> np.ndarray:
+        return self.rng.random(shape, dtype=dtype)
+
+    def standard_normal(self, shape, dtype=np.float32) -> np.ndarray:
+        n = int(np.prod(shape))
+        if n > self.pool.size:
+            return self.rng.standard_normal(shape, dtype=dtype)
+        start = int(self.rng.integers(0, self.pool.size - n + 1))
+        return self.pool[start : start + n].reshape(shape)
+
+
 def depth_to_points(depth: np.ndarray, intrinsics: tuple[float, float, float, float]) -> np.ndarray:
     """Back-project a depth image to (N, 3) points in the optical frame (see `Backprojector`)."""
     return Backprojector(intrinsics, depth.shape)(depth)

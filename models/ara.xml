@@ -28,11 +28,11 @@
         </default>
       </default>
       <default class="arm_pitch">
-        <joint axis="0 1 0" range="-2.1 2.1" damping="2" armature="0.05" frictionloss="0.1"/>
+        <joint axis="0 1 0" range="-2.1 2.1" damping="2" armature="0.15" frictionloss="0.1"/>
         <position kp="1500" kv="40" forcerange="-45 45" ctrlrange="-2.1 2.1"/>
       </default>
       <default class="arm_yaw">
-        <joint axis="0 0 1" range="-2.97 2.97" damping="2" armature="0.05" frictionloss="0.1"/>
+        <joint axis="0 0 1" range="-2.97 2.97" damping="2" armature="0.15" frictionloss="0.1"/>
         <position kp="800" kv="25" forcerange="-25 25" ctrlrange="-2.97 2.97"/>
       </default>
       <default class="wheel_drive">

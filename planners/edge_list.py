@@ -136,7 +136,7 @@ def _rows(source: object) -> Iterable[tuple[Hashable, Hashable, object, bool, st
         raise GraphError(f"expected a networkx graph or (u, v, length) tuples, got "
                          f"{type(source).__name__}")
     for k, row in enumerate(source):
-        if not isinstance(row, Sequence) or len(row) not in (3, 4):
+        if not isinstance(row, tuple | list | Sequence) or len(row) not in (3, 4):
             raise GraphError(f"member {k}: expected (u, v, length[, required]), got {row!r}")
         yield row[0], row[1], row[2], bool(row[3]) if len(row) == 4 else True, f"member {k}"
 

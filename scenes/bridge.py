@@ -38,7 +38,9 @@ class BridgeParams:
             raise ConfigError(f"step_m={self.step_m} out of range [0, 0.15]")
 
 
-def _part_bars(x0: float, x1s: list[float], width: float, p: BridgeParams, flip: bool) -> list[BarRect]:
+def _part_bars(
+    x0: float, x1s: list[float], width: float, p: BridgeParams, flip: bool
+) -> list[BarRect]:
     """Chords, transverse members and diagonals of consecutive panels starting at x0."""
     xs = [x0, *x1s]
     h = width / 2
@@ -51,8 +53,11 @@ def _part_bars(x0: float, x1s: list[float], width: float, p: BridgeParams, flip:
         bars.append(BarRect(np.array([x, -h]), np.array([x, h]), mw, ext0=cw / 2, ext1=cw / 2))
     for i in range(len(xs) - 1):
         up = (i % 2 == 0) != flip
-        a, b = (np.array([xs[i], -h]), np.array([xs[i + 1], h])) if up else (
-            np.array([xs[i], h]), np.array([xs[i + 1], -h]))
+        a, b = (
+            (np.array([xs[i], -h]), np.array([xs[i + 1], h]))
+            if up
+            else (np.array([xs[i], h]), np.array([xs[i + 1], -h]))
+        )
         bars.append(BarRect(a, b, mw))
     return bars
 
@@ -76,32 +81,60 @@ def build_bridge(seed: int, params: BridgeParams | None = None) -> SceneSpec:
     truths: list[SceneTruth] = []
     for k, (px, top) in enumerate(zip(part_x, tops, strict=True)):
         bars = _part_bars(float(px[0]), [float(x) for x in px[1:]], width, params, flip=k == 1)
-        truths.append(truth_from_bars("bridge", seed, bars, t, z_top=top,
-                                      node_prefix=f"p{k}n", bar_prefix=f"p{k}b"))
+        truths.append(
+            truth_from_bars(
+                "bridge", seed, bars, t, z_top=top, node_prefix=f"p{k}n", bar_prefix=f"p{k}b"
+            )
+        )
         for j, bar in enumerate(bars):
             c = bar.centre
-            pieces.append(StaticPiece(f"part{k}_bar{j}", (float(c[0]), float(c[1]), top - t / 2),
-                                      quat=yaw_quat(bar.yaw), size=(bar.length / 2, bar.width / 2, t / 2)))
+            pieces.append(
+                StaticPiece(
+                    f"part{k}_bar{j}",
+                    (float(c[0]), float(c[1]), top - t / 2),
+                    quat=yaw_quat(bar.yaw),
+                    size=(bar.length / 2, bar.width / 2, t / 2),
+                )
+            )
         if top - t > 1e-3:  # a non-steel bearing under the raised part
             lo, hi = float(px[0]) - 0.2, float(px[-1]) + 0.2
-            pieces.append(StaticPiece(f"part{k}_bearing", ((lo + hi) / 2, 0.0, (top - t) / 2),
-                                      size=((hi - lo) / 2, width / 2 + 0.2, (top - t) / 2), steel=False))
+            pieces.append(
+                StaticPiece(
+                    f"part{k}_bearing",
+                    ((lo + hi) / 2, 0.0, (top - t) / 2),
+                    size=((hi - lo) / 2, width / 2 + 0.2, (top - t) / 2),
+                    steel=False,
+                )
+            )
     first = truths[0]
     chord = next(b for b in first.bars if abs(b.p0[1] - b.p1[1]) < 1e-9 and b.p0[1] < 0)
     start = np.asarray(chord.p0 if chord.p0[0] < chord.p1[0] else chord.p1)
     truth = SceneTruth(
-        shape="bridge", seed=int(seed),
-        params={"panels": n, "panel_lengths_m": lengths, "width_m": width, "thickness_m": t,
-                "step_m": params.step_m},
+        shape="bridge",
+        seed=int(seed),
+        params={
+            "panels": n,
+            "panel_lengths_m": lengths,
+            "width_m": width,
+            "thickness_m": t,
+            "step_m": params.step_m,
+        },
         steel_surfaces=[s for tr in truths for s in tr.steel_surfaces],
         bars=[b for tr in truths for b in tr.bars],
         cross_areas=[c for tr in truths for c in tr.cross_areas],
         nodes=[nd for tr in truths for nd in tr.nodes],
         edges=[e for tr in truths for e in tr.edges],
         spawn={"pos": [float(start[0]) + 0.65, float(start[1]), tops[0]], "yaw": 0.0},
-        extras={"parts": [{"bars": [b.id for b in tr.bars], "z_top": top,
-                           "x_range": [float(px[0]), float(px[-1])]}
-                          for tr, top, px in zip(truths, tops, part_x, strict=True)]},
+        extras={
+            "parts": [
+                {
+                    "bars": [b.id for b in tr.bars],
+                    "z_top": top,
+                    "x_range": [float(px[0]), float(px[-1])],
+                }
+                for tr, top, px in zip(truths, tops, part_x, strict=True)
+            ]
+        },
     )
     extent = float(xs[-1] + gap) + 3.0
     return SceneSpec(pieces=pieces, truth=truth, extent_m=extent)

@@ -17,9 +17,16 @@ from scenes.world import SceneSpec, StaticPiece, frame_quat
 FIXTURES = ("wall", "ceiling", "perpendicular", "step-down", "step-up", "gap")
 
 
-def _slab(pieces: list[StaticPiece], surfaces: list[SteelSurface], name: str,
-          centre: tuple[float, float], half: tuple[float, float], top_z: float, thick: float,
-          web: bool = False) -> None:
+def _slab(
+    pieces: list[StaticPiece],
+    surfaces: list[SteelSurface],
+    name: str,
+    centre: tuple[float, float],
+    half: tuple[float, float],
+    top_z: float,
+    thick: float,
+    web: bool = False,
+) -> None:
     """A horizontal steel plate with its top at `top_z`, on a non-steel plinth or a steel web."""
     cx, cy = centre
     hx, hy = half
@@ -27,15 +34,28 @@ def _slab(pieces: list[StaticPiece], surfaces: list[SteelSurface], name: str,
     below = top_z - thick
     if below > 1e-3:
         if web:
-            pieces.append(StaticPiece(f"{name}_web", (cx, cy, below / 2), size=(hx, 0.006, below / 2)))
+            pieces.append(
+                StaticPiece(f"{name}_web", (cx, cy, below / 2), size=(hx, 0.006, below / 2))
+            )
         else:
-            pieces.append(StaticPiece(f"{name}_plinth", (cx, cy, below / 2), size=(hx, hy, below / 2),
-                                      steel=False))
-    surfaces.append(SteelSurface(
-        name=f"{name}_top", normal=(0.0, 0.0, 1.0), offset=top_z,
-        outline=[[cx - hx, cy - hy, top_z], [cx + hx, cy - hy, top_z],
-                 [cx + hx, cy + hy, top_z], [cx - hx, cy + hy, top_z]],
-    ))
+            pieces.append(
+                StaticPiece(
+                    f"{name}_plinth", (cx, cy, below / 2), size=(hx, hy, below / 2), steel=False
+                )
+            )
+    surfaces.append(
+        SteelSurface(
+            name=f"{name}_top",
+            normal=(0.0, 0.0, 1.0),
+            offset=top_z,
+            outline=[
+                [cx - hx, cy - hy, top_z],
+                [cx + hx, cy - hy, top_z],
+                [cx + hx, cy + hy, top_z],
+                [cx - hx, cy + hy, top_z],
+            ],
+        )
+    )
 
 
 def _params(rng: np.random.Generator) -> dict:
@@ -59,18 +79,34 @@ def build_fixture(name: str, seed: int = 0) -> SceneSpec:
         # A vertical plate: steel face at x = 0 facing -x, 1.6 m wide, 2 m tall, on the ground.
         w, h = 0.8, 1.0
         pieces.append(StaticPiece("wall", (t / 2, 0.0, h), size=(t / 2, w, h)))
-        surfaces.append(SteelSurface("wall_face", (-1.0, 0.0, 0.0), 0.0,
-                                     [[0, -w, 0], [0, w, 0], [0, w, 2 * h], [0, -w, 2 * h]]))
+        surfaces.append(
+            SteelSurface(
+                "wall_face",
+                (-1.0, 0.0, 0.0),
+                0.0,
+                [[0, -w, 0], [0, w, 0], [0, w, 2 * h], [0, -w, 2 * h]],
+            )
+        )
         # robot on the face, driving up: robot x = world +z, robot z = world -x
-        spawn = {"pos": [0.0, 0.0, 0.75], "quat": list(frame_quat(np.array([0, 0, 1.0]),
-                                                                  np.array([-1.0, 0, 0])))}
+        spawn = {
+            "pos": [0.0, 0.0, 0.75],
+            "quat": list(frame_quat(np.array([0, 0, 1.0]), np.array([-1.0, 0, 0]))),
+        }
     elif name == "ceiling":
         zc = 0.6
         pieces.append(StaticPiece("ceiling", (0.0, 0.0, zc + t / 2), size=(1.0, 0.8, t / 2)))
-        surfaces.append(SteelSurface("ceiling_face", (0.0, 0.0, -1.0), -zc,
-                                     [[-1, -0.8, zc], [1, -0.8, zc], [1, 0.8, zc], [-1, 0.8, zc]]))
-        spawn = {"pos": [0.2, 0.0, zc], "quat": list(frame_quat(np.array([1.0, 0, 0]),
-                                                               np.array([0, 0, -1.0])))}
+        surfaces.append(
+            SteelSurface(
+                "ceiling_face",
+                (0.0, 0.0, -1.0),
+                -zc,
+                [[-1, -0.8, zc], [1, -0.8, zc], [1, 0.8, zc], [-1, 0.8, zc]],
+            )
+        )
+        spawn = {
+            "pos": [0.2, 0.0, zc],
+            "quat": list(frame_quat(np.array([1.0, 0, 0]), np.array([0, 0, -1.0]))),
+        }
     elif name in ("perpendicular", "step-down", "step-up"):
         floor_top = 0.10
         _slab(pieces, surfaces, "start_slab", (-0.45, 0.0), (0.6, 0.4), floor_top, t)
@@ -78,17 +114,36 @@ def build_fixture(name: str, seed: int = 0) -> SceneSpec:
             # A wall slab rising beyond the floor slab's far edge, its face at x = x_w facing -x.
             x_w = 0.15 + float(rng.uniform(0.0, 0.05))
             hh = 0.45
-            pieces.append(StaticPiece("target_slab", (x_w + t / 2, 0.0, floor_top + hh),
-                                      size=(t / 2, 0.4, hh)))
-            surfaces.append(SteelSurface(
-                "target_slab_face", (-1.0, 0.0, 0.0), -x_w,
-                [[x_w, 0.4, floor_top], [x_w, -0.4, floor_top],
-                 [x_w, -0.4, floor_top + 2 * hh], [x_w, 0.4, floor_top + 2 * hh]]))
+            pieces.append(
+                StaticPiece(
+                    "target_slab", (x_w + t / 2, 0.0, floor_top + hh), size=(t / 2, 0.4, hh)
+                )
+            )
+            surfaces.append(
+                SteelSurface(
+                    "target_slab_face",
+                    (-1.0, 0.0, 0.0),
+                    -x_w,
+                    [
+                        [x_w, 0.4, floor_top],
+                        [x_w, -0.4, floor_top],
+                        [x_w, -0.4, floor_top + 2 * hh],
+                        [x_w, 0.4, floor_top + 2 * hh],
+                    ],
+                )
+            )
         else:
             dz = -0.07 if name == "step-down" else 0.07
             gap = float(rng.uniform(0.0, 0.02))
-            _slab(pieces, surfaces, "target_slab", (0.15 + gap + 0.4, 0.0), (0.4, 0.4),
-                  floor_top + dz, t)
+            _slab(
+                pieces,
+                surfaces,
+                "target_slab",
+                (0.15 + gap + 0.4, 0.0),
+                (0.4, 0.4),
+                floor_top + dz,
+                t,
+            )
             extras["height_difference_m"] = dz
         extras["target_surface"] = surfaces[-1].name
         spawn = {"pos": [-0.35, 0.0, floor_top], "yaw": 0.0}
@@ -102,6 +157,12 @@ def build_fixture(name: str, seed: int = 0) -> SceneSpec:
         extras["target_surface"] = "target_flange_top"
         spawn = {"pos": [-0.25, 0.0, top], "yaw": 0.0}
 
-    truth = SceneTruth(shape=name, seed=int(seed), params={"thickness_m": t},
-                       steel_surfaces=surfaces, spawn=spawn, extras=extras)
+    truth = SceneTruth(
+        shape=name,
+        seed=int(seed),
+        params={"thickness_m": t},
+        steel_surfaces=surfaces,
+        spawn=spawn,
+        extras=extras,
+    )
     return SceneSpec(pieces=pieces, truth=truth)

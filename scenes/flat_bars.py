@@ -161,7 +161,9 @@ def _segment_intersection(a: BarRect, b: BarRect, tol: float = 1e-6) -> np.ndarr
     return None
 
 
-def layout(shape: str, seed: int, params: FlatBarParams | None = None) -> tuple[list[BarRect], SceneTruth]:
+def layout(
+    shape: str, seed: int, params: FlatBarParams | None = None
+) -> tuple[list[BarRect], SceneTruth]:
     """Draw a flat-bar layout of `shape` from `seed`: its bars and its exact ground truth."""
     shape = shape.lower()
     if shape not in SHAPES:
@@ -176,9 +178,15 @@ def layout(shape: str, seed: int, params: FlatBarParams | None = None) -> tuple[
     return bars, truth_from_bars(shape, int(seed), bars, thickness)
 
 
-def truth_from_bars(shape: str, seed: int, bars: list[BarRect], thickness: float,
-                    z_top: float | None = None, node_prefix: str = "n",
-                    bar_prefix: str = "b") -> SceneTruth:
+def truth_from_bars(
+    shape: str,
+    seed: int,
+    bars: list[BarRect],
+    thickness: float,
+    z_top: float | None = None,
+    node_prefix: str = "n",
+    bar_prefix: str = "b",
+) -> SceneTruth:
     """Exact ground truth of coplanar flat bars with their tops at `z_top` (default: thickness)."""
     top = thickness if z_top is None else z_top
 
@@ -200,7 +208,9 @@ def truth_from_bars(shape: str, seed: int, bars: list[BarRect], thickness: float
     rects = [b.polygon() for b in bars]
     cross_polys = []
     for x in junctions:
-        meeting = [k for k, pts in enumerate(on_bar) if any(np.linalg.norm(q - x) < 5e-3 for q in pts)]
+        meeting = [
+            k for k, pts in enumerate(on_bar) if any(np.linalg.norm(q - x) < 5e-3 for q in pts)
+        ]
         pieces = [rects[a].intersection(rects[b]) for a in meeting for b in meeting if a < b]
         cross_polys.append(unary_union(pieces).convex_hull)
 
@@ -231,8 +241,14 @@ def truth_from_bars(shape: str, seed: int, bars: list[BarRect], thickness: float
             region = max(getattr(seg, "geoms", [seg]), key=lambda g: g.area)
             bar_id = f"{bar_prefix}{len(truth_bars)}"
             truth_bars.append(
-                Bar(bar_id, (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), bar.width,
-                    top, _ring(region))
+                Bar(
+                    bar_id,
+                    (float(a[0]), float(a[1])),
+                    (float(b[0]), float(b[1])),
+                    bar.width,
+                    top,
+                    _ring(region),
+                )
             )
             edges.append(GraphEdge(u, v, float(np.linalg.norm(b - a)), bar_id))
 
@@ -251,22 +267,31 @@ def truth_from_bars(shape: str, seed: int, bars: list[BarRect], thickness: float
     # Spawn: mobile mode on the longest member, facing along it, centred on the bar.
     longest = max(truth_bars, key=lambda b: b.length)
     a, b = np.asarray(longest.p0), np.asarray(longest.p1)
-    spawn_end = a if next(n for n in nodes if n.id == edges[truth_bars.index(longest)].u).kind == "end" else b
+    spawn_end = (
+        a
+        if next(n for n in nodes if n.id == edges[truth_bars.index(longest)].u).kind == "end"
+        else b
+    )
     other = b if spawn_end is a else a
     heading = (other - spawn_end) / np.linalg.norm(other - spawn_end)
     spawn_xy = spawn_end + heading * min(0.65, longest.length - 0.1)
     truth = SceneTruth(
         shape=shape,
         seed=int(seed),
-        params={"thickness_m": thickness, "widths_m": [b.width for b in bars],
-                "lengths_m": [b.length for b in bars]},
+        params={
+            "thickness_m": thickness,
+            "widths_m": [b.width for b in bars],
+            "lengths_m": [b.length for b in bars],
+        },
         steel_surfaces=[surface],
         bars=truth_bars,
         cross_areas=crosses,
         nodes=nodes,
         edges=edges,
-        spawn={"pos": [float(spawn_xy[0]), float(spawn_xy[1]), top],
-               "yaw": float(np.arctan2(heading[1], heading[0]))},
+        spawn={
+            "pos": [float(spawn_xy[0]), float(spawn_xy[1]), top],
+            "yaw": float(np.arctan2(heading[1], heading[0])),
+        },
     )
     return truth
 

@@ -27,9 +27,13 @@ class GirderParams:
     web_thickness_m: Range = (0.008, 0.012)
 
     def validate(self) -> None:
-        for name, lo, hi in (("length_m", 1.0, 10.0), ("depth_m", 0.15, 1.5),
-                             ("flange_width_m", 0.2, 0.8), ("flange_thickness_m", 0.006, 0.05),
-                             ("web_thickness_m", 0.005, 0.03)):
+        for name, lo, hi in (
+            ("length_m", 1.0, 10.0),
+            ("depth_m", 0.15, 1.5),
+            ("flange_width_m", 0.2, 0.8),
+            ("flange_thickness_m", 0.006, 0.05),
+            ("web_thickness_m", 0.005, 0.03),
+        ):
             value = getattr(self, name)
             lo_v, hi_v = (value, value) if np.isscalar(value) else value
             if not (lo <= lo_v <= hi_v <= hi):
@@ -61,19 +65,53 @@ def build_girder(seed: int, params: GirderParams | None = None) -> SceneSpec:
     ]
     surfaces = [
         SteelSurface("top_flange_top", (0.0, 0.0, 1.0), top, _rect(-hl, hl, -bf / 2, bf / 2, top)),
-        SteelSurface("web_left", (0.0, 1.0, 0.0), tw / 2,
-                     [[-hl, tw / 2, tf], [hl, tw / 2, tf], [hl, tw / 2, depth - tf], [-hl, tw / 2, depth - tf]]),
-        SteelSurface("web_right", (0.0, -1.0, 0.0), tw / 2,
-                     [[-hl, -tw / 2, tf], [-hl, -tw / 2, depth - tf], [hl, -tw / 2, depth - tf], [hl, -tw / 2, tf]]),
+        SteelSurface(
+            "web_left",
+            (0.0, 1.0, 0.0),
+            tw / 2,
+            [
+                [-hl, tw / 2, tf],
+                [hl, tw / 2, tf],
+                [hl, tw / 2, depth - tf],
+                [-hl, tw / 2, depth - tf],
+            ],
+        ),
+        SteelSurface(
+            "web_right",
+            (0.0, -1.0, 0.0),
+            tw / 2,
+            [
+                [-hl, -tw / 2, tf],
+                [-hl, -tw / 2, depth - tf],
+                [hl, -tw / 2, depth - tf],
+                [hl, -tw / 2, tf],
+            ],
+        ),
         SteelSurface("bottom_flange_left", (0.0, 0.0, 1.0), tf, _rect(-hl, hl, tw / 2, bf / 2, tf)),
-        SteelSurface("bottom_flange_right", (0.0, 0.0, 1.0), tf, _rect(-hl, hl, -bf / 2, -tw / 2, tf)),
+        SteelSurface(
+            "bottom_flange_right", (0.0, 0.0, 1.0), tf, _rect(-hl, hl, -bf / 2, -tw / 2, tf)
+        ),
     ]
-    bar = Bar("b0", (-hl, 0.0), (hl, 0.0), bf, top, [[-hl, -bf / 2], [hl, -bf / 2], [hl, bf / 2], [-hl, bf / 2]])
+    bar = Bar(
+        "b0",
+        (-hl, 0.0),
+        (hl, 0.0),
+        bf,
+        top,
+        [[-hl, -bf / 2], [hl, -bf / 2], [hl, bf / 2], [-hl, bf / 2]],
+    )
     truth = SceneTruth(
-        shape="girder", seed=int(seed),
-        params={"length_m": length, "depth_m": depth, "flange_width_m": bf,
-                "flange_thickness_m": tf, "web_thickness_m": tw},
-        steel_surfaces=surfaces, bars=[bar],
+        shape="girder",
+        seed=int(seed),
+        params={
+            "length_m": length,
+            "depth_m": depth,
+            "flange_width_m": bf,
+            "flange_thickness_m": tf,
+            "web_thickness_m": tw,
+        },
+        steel_surfaces=surfaces,
+        bars=[bar],
         nodes=[GraphNode("n0", (-hl, 0.0), "end"), GraphNode("n1", (hl, 0.0), "end")],
         edges=[GraphEdge("n0", "n1", length, "b0")],
         spawn={"pos": [-hl + 0.65, 0.0, top], "yaw": 0.0},

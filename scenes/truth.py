@@ -52,7 +52,7 @@ class SteelSurface:
         return Polygon(to2d(self.outline), [to2d(h) for h in self.holes])
 
     def contains(self, point: np.ndarray, tol: float = 1e-3) -> bool:
-        """True if `point` (3,) lies on this face (within `tol` of the plane, inside the outline)."""
+        """True if `point` (3,) lies on this face: near the plane, inside the outline."""
         p = np.asarray(point, float)
         n = np.asarray(self.normal, float)
         if abs(float(n @ p) - self.offset) > tol:
@@ -145,10 +145,13 @@ class SceneTruth:
                 for b in d.get("bars", [])
             ],
             cross_areas=[
-                CrossArea(c["id"], tuple(c["centre"]), c["outline"]) for c in d.get("cross_areas", [])
+                CrossArea(c["id"], tuple(c["centre"]), c["outline"])
+                for c in d.get("cross_areas", [])
             ],
             nodes=[GraphNode(n["id"], tuple(n["pos"]), n["kind"]) for n in graph.get("nodes", [])],
-            edges=[GraphEdge(e["u"], e["v"], e["length"], e["bar"]) for e in graph.get("edges", [])],
+            edges=[
+                GraphEdge(e["u"], e["v"], e["length"], e["bar"]) for e in graph.get("edges", [])
+            ],
             spawn=dict(d.get("spawn", {})),
             extras=dict(d.get("extras", {})),
         )
@@ -159,4 +162,6 @@ class SceneTruth:
 
 
 def _surface(s: dict[str, Any]) -> SteelSurface:
-    return SteelSurface(s["name"], tuple(s["normal"]), s["offset"], s["outline"], s.get("holes", []))
+    return SteelSurface(
+        s["name"], tuple(s["normal"]), s["offset"], s["outline"], s.get("holes", [])
+    )

@@ -12,15 +12,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import mujoco
 import numpy as np
+from dm_control import mjcf
 
 import ara_sim  # noqa: F401  (selects the GL backend before MuJoCo loads)
-from dm_control import mjcf
 from scenes.truth import SceneTruth
 
 MODEL_PATH = Path(__file__).resolve().parents[1] / "models" / "ara.xml"
 ROBOT_PREFIX = "ara/"
 
+SEAT_DEPTH_M = 0.0003
 STEEL_RGBA = (0.42, 0.46, 0.52, 1.0)
 GROUND_RGBA = (0.55, 0.5, 0.42, 1.0)
 
@@ -73,8 +75,6 @@ def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> tuple[float, float, fl
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
     mat = np.column_stack([x, y, z])
-    import mujoco
-
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, mat.flatten())
     return tuple(float(v) for v in q)
@@ -114,36 +114,60 @@ def compose(
 
     steel = root.default.add("default", dclass="steel")
     steel.geom.set_attributes(
-        contype=1, conaffinity=6, rgba=STEEL_RGBA, friction=(0.8, 0.02, 0.001),
-        solref=(0.008, 1), solimp=(0.99, 0.999, 0.001), group=0,
+        contype=1,
+        conaffinity=6,
+        rgba=STEEL_RGBA,
+        friction=(0.8, 0.02, 0.001),
+        solref=(0.008, 1),
+        solimp=(0.99, 0.999, 0.001),
+        group=0,
     )
     other = root.default.add("default", dclass="nonsteel")
     other.geom.set_attributes(
-        contype=1, conaffinity=2, rgba=GROUND_RGBA, friction=(0.8, 0.02, 0.001),
-        solref=(0.008, 1), solimp=(0.99, 0.999, 0.001), group=0,
+        contype=1,
+        conaffinity=2,
+        rgba=GROUND_RGBA,
+        friction=(0.8, 0.02, 0.001),
+        solref=(0.008, 1),
+        solimp=(0.99, 0.999, 0.001),
+        group=0,
     )
     root.worldbody.add("light", name="sun", pos=(0, 0, 6), dir=(0.2, 0.1, -1), directional=True)
     if spec.ground:
         root.worldbody.add(
-            "geom", name="ground", type="plane", dclass=other,
+            "geom",
+            name="ground",
+            type="plane",
+            dclass=other,
             size=(spec.extent_m, spec.extent_m, 0.1),
         )
     for piece in spec.pieces:
         cls = steel if piece.steel else other
         if piece.size is not None:
             root.worldbody.add(
-                "geom", name=piece.name, type="box", dclass=cls, size=piece.size,
-                pos=piece.pos, quat=piece.quat,
+                "geom",
+                name=piece.name,
+                type="box",
+                dclass=cls,
+                size=piece.size,
+                pos=piece.pos,
+                quat=piece.quat,
             )
         else:
             root.asset.add(
-                "mesh", name=f"{piece.name}_mesh",
+                "mesh",
+                name=f"{piece.name}_mesh",
                 vertex=np.asarray(piece.vertices, float).flatten(),
                 face=np.asarray(piece.faces, int).flatten(),
             )
             root.worldbody.add(
-                "geom", name=piece.name, type="mesh", mesh=f"{piece.name}_mesh", dclass=cls,
-                pos=piece.pos, quat=piece.quat,
+                "geom",
+                name=piece.name,
+                type="mesh",
+                mesh=f"{piece.name}_mesh",
+                dclass=cls,
+                pos=piece.pos,
+                quat=piece.quat,
             )
 
     if with_robot:
@@ -154,7 +178,11 @@ def compose(
         else:
             quat = yaw_quat(float(spawn.get("yaw", 0.0)))
         frame = root.attach(load_robot())
-        frame.pos = pos
+        # seat the wheels 0.3 mm into the steel so their contacts are active from the first
+        # step: the magnets' pull then meets the steel at once instead of slamming into it
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, np.asarray(quat, float))
+        frame.pos = tuple(np.asarray(pos) - rot.reshape(3, 3)[:, 2] * SEAT_DEPTH_M)
         frame.quat = quat
         frame.add("freejoint", name="root")
     return root

@@ -44,9 +44,13 @@ def run(args: argparse.Namespace) -> int:
     elif args.name in BENCHES and args.name in names:
         selected = [args.name]
     elif args.name in BENCHES:
-        raise ConfigError(f"benchmark {args.name!r} is not built yet (available: {', '.join(names)})")
+        raise ConfigError(
+            f"benchmark {args.name!r} is not built yet (available: {', '.join(names)})"
+        )
     else:
-        raise ConfigError(f"unknown benchmark {args.name!r} (choose from {', '.join(BENCHES)}, all)")
+        raise ConfigError(
+            f"unknown benchmark {args.name!r} (choose from {', '.join(BENCHES)}, all)"
+        )
     results = {}
     for name in selected:
         module = importlib.import_module(f"ara_sim.bench.{name}")

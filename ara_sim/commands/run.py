@@ -8,15 +8,20 @@ import sys
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "run", help="run one headless scenario",
+        "run",
+        help="run one headless scenario",
         description="Run one scenario headless and print its outcome. Exit 0 when the run "
-                    "completed (whatever its success), 2 on bad input.",
+        "completed (whatever its success), 2 on bad input.",
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario name (see 'ara-sim scenarios')")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--record", metavar="F.rrd", help="write a rerun recording to this file")
-    p.add_argument("--backend", choices=("sim", "serial"), default="sim",
-                   help="in-process twin (sim) or the serial firmware twin")
+    p.add_argument(
+        "--backend",
+        choices=("sim", "serial"),
+        default="sim",
+        help="in-process twin (sim) or the serial firmware twin",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
 

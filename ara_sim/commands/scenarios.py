@@ -7,8 +7,11 @@ import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("scenarios", help="list the headless scenarios",
-                       description="List every scenario 'ara-sim run' accepts, one line each.")
+    p = sub.add_parser(
+        "scenarios",
+        help="list the headless scenarios",
+        description="List every scenario 'ara-sim run' accepts, one line each.",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -19,7 +22,9 @@ def run(args: argparse.Namespace) -> int:
 
     scenarios = all_scenarios()
     if args.json:
-        print_json({"scenarios": [{"name": s.name, "summary": s.summary} for s in scenarios.values()]})
+        print_json(
+            {"scenarios": [{"name": s.name, "summary": s.summary} for s in scenarios.values()]}
+        )
     else:
         width = max(len(n) for n in scenarios)
         for s in scenarios.values():

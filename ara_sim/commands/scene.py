@@ -10,10 +10,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     from scenes.catalog import SCENES
 
     p = sub.add_parser(
-        "scene", help="export a generated world (MJCF) and its ground truth (JSON)",
+        "scene",
+        help="export a generated world (MJCF) and its ground truth (JSON)",
         description="Build scene SHAPE from SEED and write OUT.xml (the world with the robot; it "
-                    "compiles on its own) and OUT.truth.json (steel surfaces, bars, cross areas, "
-                    f"structure graph). Shapes: {', '.join(SCENES)}.",
+        "compiles on its own) and OUT.truth.json (steel surfaces, bars, cross areas, "
+        f"structure graph). Shapes: {', '.join(SCENES)}.",
     )
     p.add_argument("shape", metavar="SHAPE", help="scene name")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -54,8 +55,14 @@ def run(args: argparse.Namespace) -> int:
     with atomic_path(out) as tmp_xml, atomic_path(truth_path) as tmp_truth:
         tmp_xml.write_text(xml)
         tmp_truth.write_text(spec.truth.to_json())
-    summary = {"scene": args.shape, "seed": args.seed, "xml": str(out), "truth": str(truth_path),
-               "bars": len(spec.truth.bars), "steel_surfaces": len(spec.truth.steel_surfaces)}
+    summary = {
+        "scene": args.shape,
+        "seed": args.seed,
+        "xml": str(out),
+        "truth": str(truth_path),
+        "bars": len(spec.truth.bars),
+        "steel_surfaces": len(spec.truth.steel_surfaces),
+    }
     if args.json:
         print_json(summary)
     else:

@@ -46,5 +46,7 @@ def all_scenarios() -> dict[str, Scenario]:
 def get(name: str) -> Scenario:
     scenarios = all_scenarios()
     if name not in scenarios:
-        raise ConfigError(f"unknown scenario {name!r} (see 'ara-sim scenarios': {', '.join(scenarios)})")
+        raise ConfigError(
+            f"unknown scenario {name!r} (see 'ara-sim scenarios': {', '.join(scenarios)})"
+        )
     return scenarios[name]

@@ -26,12 +26,15 @@ def run(options: RunOptions) -> dict:
         raise ConfigError(f"backend {options.backend!r} is not available (only 'sim' for now)")
     spec = build_fixture("wall", options.seed)
     # the drive needs no camera; a recording shows its view twice a second
-    backend = SimBackend(spec, SimConfig(seed=options.seed, camera=options.record is not None,
-                                         camera_rate_hz=2.0))
+    backend = SimBackend(
+        spec, SimConfig(seed=options.seed, camera=options.record is not None, camera_rate_hz=2.0)
+    )
     backend.configure()
     backend.activate()
     twin = backend.twin
-    recorder = Recorder(options.record, twin, "drive-wall", options.seed) if options.record else None
+    recorder = (
+        Recorder(options.record, twin, "drive-wall", options.seed) if options.record else None
+    )
     controller = DriveStraight(DriveConfig(distance_m=DISTANCE_M, hold_s=HOLD_S))
     start = twin.foot_pose(0)[0]
     up = np.array([0.0, 0.0, 1.0])
@@ -57,8 +60,12 @@ def run(options: RunOptions) -> dict:
     safety = backend.safety
     warnings = backend.warnings()
     success = (
-        abs(distance - DISTANCE_M) <= 0.02 and creep_mm < 1.0 and safety.falls == 0
-        and safety.total_violations == 0 and warnings == 0 and not drive.timed_out
+        abs(distance - DISTANCE_M) <= 0.02
+        and creep_mm < 1.0
+        and safety.falls == 0
+        and safety.total_violations == 0
+        and warnings == 0
+        and not drive.timed_out
         and not hold.timed_out
     )
     return {

@@ -63,12 +63,19 @@ class EdgeList:
 
 
 def edge_list(graph_or_edges: object, required: object = None) -> EdgeList:
-    """Validate members from a networkx graph, an object with a `.graph`, or (u, v, length[, req]).
+    """Validate members from a networkx graph, an object with a `.graph`, an `EdgeList` or
+    (u, v, length[, required]) tuples.
 
     `required`: None keeps each member's own flag (default True); otherwise a boolean sequence
     with one entry per member in input order, or an iterable of (u, v) node pairs (every member
     between such a pair is required, the rest are not).
     """
+    if isinstance(graph_or_edges, EdgeList):
+        if required is None:
+            return graph_or_edges
+        e = graph_or_edges
+        return EdgeList(e.nodes, e.u, e.v, e.length,
+                        _required_mask(required, e.nodes, e.index(), e.u, e.v))
     rows = list(_rows(graph_or_edges))
     if not rows:
         raise GraphError("graph has no members")

@@ -76,8 +76,7 @@ def inspection_route(graph_or_edges: object, start: Hashable, end: Hashable,
     """
     if method not in METHODS:
         raise RouteError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
-    edges = graph_or_edges if isinstance(graph_or_edges, EdgeList) and required is None else (
-        edge_list(graph_or_edges, required))
+    edges = edge_list(graph_or_edges, required)
     index = edges.index()
     for name, node in (("start", start), ("end", end)):
         if node not in index:

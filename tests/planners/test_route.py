@@ -8,10 +8,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from planners.edge_list import edge_list
 from planners.errors import DisconnectedGraph, GraphError, RouteError
 from planners.route import inspection_route
 from tests.planners.walks import brute_force_length, check_walk
 
+SETTINGS = settings(derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 COUNTER_EXAMPLE = [(0, 4, 5), (0, 6, 8), (0, 7, 1), (1, 2, 4), (1, 3, 2), (1, 4, 10), (1, 5, 6),
                    (3, 4, 1), (3, 5, 9), (3, 6, 1), (3, 7, 1), (6, 7, 1)]
 
@@ -32,7 +34,7 @@ def multigraphs(draw, max_nodes=8, max_members=10, max_weight=20):
     return members, s, t
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(SETTINGS, max_examples=150)
 @given(multigraphs())
 def test_exact_equals_brute_force_on_small_graphs(case):
     members, s, t = case
@@ -42,7 +44,7 @@ def test_exact_equals_brute_force_on_small_graphs(case):
     assert result.length == pytest.approx(brute_force_length(members, s, t), abs=1e-9)
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(SETTINGS, max_examples=100)
 @given(multigraphs(max_members=10), st.data())
 def test_required_subset_against_brute_force(case, data):
     members, s, t = case
@@ -56,7 +58,7 @@ def test_required_subset_against_brute_force(case, data):
         assert result.length >= optimum - 1e-9
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(SETTINGS, max_examples=60)
 @given(multigraphs(max_nodes=40, max_members=90, max_weight=1000))
 def test_exact_equals_metric_closure_matching_on_larger_graphs(case):
     members, s, t = case
@@ -67,7 +69,7 @@ def test_exact_equals_metric_closure_matching_on_larger_graphs(case):
     assert ours.length == pytest.approx(peer.length, abs=1e-9)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(SETTINGS, max_examples=60)
 @given(multigraphs(max_nodes=30, max_members=60, max_weight=10**6))
 def test_exact_on_float_weights_matches_closure(case):
     members, s, t = case
@@ -77,7 +79,7 @@ def test_exact_on_float_weights_matches_closure(case):
     assert ours.length == pytest.approx(peer.length, rel=1e-6)
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(SETTINGS, max_examples=100)
 @given(multigraphs())
 def test_thesis_method_is_a_valid_walk_never_shorter(case):
     members, s, t = case
@@ -165,3 +167,14 @@ def test_self_loop_and_empty_graph():
         inspection_route([], "a", "b")
     with pytest.raises(RouteError, match="unknown method"):
         inspection_route([("a", "b", 1.0)], "a", "b", method="greedy")
+
+
+def test_edge_list_input_with_required_pairs():
+    edges = edge_list(COUNTER_EXAMPLE)
+    required = [(1, 2), (0, 4), (3, 5)]
+    mask = [frozenset(m[:2]) in {frozenset(r) for r in required} for m in COUNTER_EXAMPLE]
+    result = inspection_route(edges, 6, 5, required=required)
+    check_walk(COUNTER_EXAMPLE, result, 6, 5, mask)
+    assert result.length >= brute_force_length(COUNTER_EXAMPLE, 6, 5, mask) - 1e-9
+    with pytest.raises(GraphError, match="not in the graph"):
+        inspection_route(edges, 6, 5, required=[(1, 99)])

@@ -147,7 +147,8 @@ def structure_cloud(
                 cam.lookat[:] = (x, y, top)
                 renderer.update_scene(data, camera=cam)
                 depth = sensor.apply(renderer.render(), rng)
-                gl = renderer.scene.camera[0]
+                # mono rendering uses the mean of the two stereo eyes (they sit ipd apart)
+                gl = mujoco.mjv_averageCamera(renderer.scene.camera[0], renderer.scene.camera[1])
                 forward = np.asarray(gl.forward, float)
                 up = np.asarray(gl.up, float)
                 right = np.cross(forward, up)

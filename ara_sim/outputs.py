@@ -18,7 +18,8 @@ def check_writable(path: str | os.PathLike) -> Path:
     if target.is_dir():
         raise OutputError(f"{target} is a directory")
     if not parent.is_dir():
-        raise OutputError(f"cannot write {target}: directory {parent} does not exist")
+        why = "is not a directory" if parent.exists() else "does not exist"
+        raise OutputError(f"cannot write {target}: {parent} {why}")
     if not os.access(parent, os.W_OK):
         raise OutputError(f"cannot write {target}: directory {parent} is not writable")
     if target.exists() and not os.access(target, os.W_OK):
@@ -30,7 +31,10 @@ def check_writable(path: str | os.PathLike) -> Path:
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside `path`; it replaces `path` only if the block succeeds."""
     target = check_writable(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    except OSError as exc:
+        raise OutputError(f"cannot write {target}: {exc.strerror}") from exc
     os.close(fd)
     tmp_path = Path(tmp)
     try:
@@ -39,6 +43,9 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         os.umask(umask)
         os.chmod(tmp_path, 0o666 & ~umask)
         os.replace(tmp_path, target)
+    except OSError as exc:
+        tmp_path.unlink(missing_ok=True)
+        raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from exc
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise

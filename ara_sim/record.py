@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 import rerun as rr
 
+from ara_sim import OutputError
 from ara_sim.outputs import check_writable
 from controllers.hardware import FEET, Command, DepthFrame, MagnetMode, Observation
 

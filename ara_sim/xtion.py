@@ -67,7 +67,10 @@ class XtionModel:
             z = z + rng.standard_normal(z.shape, dtype=np.float32) * sigma * z * z
         fb = np.float32(self.focal_px * self.baseline_m)
         disparity = np.round(fb / np.maximum(z, np.float32(1e-3)) * self.subpixel) / self.subpixel
-        out[keep] = np.where(disparity > 0, fb / np.maximum(disparity, np.float32(1e-9)), 0.0)
+        z = np.where(disparity > 0, fb / np.maximum(disparity, np.float32(1e-9)), 0.0)
+        # the sensor reports nothing outside its range, after noise and quantisation too
+        z[(z < self.min_range_m) | (z > self.max_range_m)] = 0.0
+        out[keep] = z
         return out
 
     def with_noise_scale(self, scale: float) -> XtionModel:

@@ -42,9 +42,9 @@ class AreaConfig:
     n_closest: int = 5
     m_closest: int = 3
     tolerance: float = 0.02
-    margin_m: float = 0.003
+    margin_m: float = 0.0
     grid_step_m: float = 0.02
-    angle_step_deg: float = 15.0
+    angle_step_deg: float = 5.0
     max_grid_centres: int = 400
 
 

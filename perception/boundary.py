@@ -9,10 +9,12 @@ rectangular slices of a plate and O(k) instead of O(k^2).
 The slices' extreme points cannot see a hole or a notch that does not reach a slice's ends, and
 they are an unordered set, so the area check cannot use them to decide whether a foot overhangs.
 `outline_polygon` is the addition that makes the area check safe: an occupancy raster of the
-plane's inliers in the plane's own 2-D coordinates (cell = voxel size), closed by one cell to
-bridge the gaps between samples, traced into a polygon with holes and shrunk by half a cell (a
-cell reaches up to one cell past the last sample, half a cell on average). Holes and notches
-wider than about two cells survive; the outline is ordered (shapely rings).
+plane's inliers in the plane's own 2-D coordinates (cell = voxel size), its empty cells with
+six or more occupied neighbours filled (gaps between samples, not the corners of notches), and
+traced into a polygon with holes. A cell reaches up to one
+cell past the last sample, and a depth camera loses the samples nearest an edge, so the outline
+lies within about a cell of the true edge either way (`shrink_m` trades area for margin). Holes
+and notches wider than about two cells survive; the outline is ordered (shapely rings).
 """
 
 from __future__ import annotations
@@ -86,12 +88,16 @@ def slice_boundary(points: np.ndarray, alpha_s: float = 0.01) -> np.ndarray:
 
 
 def outline_polygon(
-    points_xy: np.ndarray, cell_m: float = 0.005, close_cells: int = 1, min_hole_cells: int = 4
+    points_xy: np.ndarray,
+    cell_m: float = 0.005,
+    close_cells: int = 1,
+    min_hole_cells: int = 4,
+    shrink_m: float = 0.0,
 ) -> Polygon | MultiPolygon:
     """Ordered outline (with holes) of 2-D samples `points_xy` (N, 2) [m] of a planar surface.
 
-    Holes of fewer than `min_hole_cells` cells (sampling dropouts) are filled. Returns an empty
-    Polygon for fewer than 3 points.
+    Holes of fewer than `min_hole_cells` cells (sampling dropouts) are filled; the outline is
+    shrunk by `shrink_m` [m]. Returns an empty Polygon for fewer than 3 points.
     """
     xy = np.asarray(points_xy, dtype=np.float64)
     if xy.ndim != 2 or xy.shape[1] != 2:
@@ -107,8 +113,10 @@ def outline_polygon(
     shape = tuple(ij.max(axis=0) - lo + pad + 1)
     grid = np.zeros(shape, dtype=bool)
     grid[ij[:, 0] - lo[0], ij[:, 1] - lo[1]] = True
-    if close_cells > 0:
-        grid = ndimage.binary_closing(grid, structure=np.ones((3, 3), bool), iterations=close_cells)
+    kernel = np.ones((3, 3), dtype=np.int16)
+    kernel[1, 1] = 0
+    for _ in range(close_cells):  # fill pits between samples, not the corners of notches
+        grid |= ndimage.convolve(grid.astype(np.int16), kernel, mode="constant") >= 6
     holes, n_holes = ndimage.label(~grid)
     if n_holes > 1:
         sizes = np.bincount(holes.ravel())
@@ -117,7 +125,9 @@ def outline_polygon(
         small = small[(small != 0) & (small != outside)]
         grid |= np.isin(holes, small)
     poly = _raster_to_polygon(grid, lo, cell_m)
-    return poly.buffer(-cell_m / 2, join_style="mitre") if not poly.is_empty else poly
+    if poly.is_empty or shrink_m == 0:
+        return poly
+    return poly.buffer(-shrink_m, join_style="mitre")
 
 
 def _raster_to_polygon(grid: np.ndarray, lo: np.ndarray, cell_m: float) -> Polygon | MultiPolygon:

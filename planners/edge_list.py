@@ -79,30 +79,40 @@ def edge_list(graph_or_edges: object, required: object = None) -> EdgeList:
     rows = list(_rows(graph_or_edges))
     if not rows:
         raise GraphError("graph has no members")
-    index: dict[Hashable, int] = {}
-    u = np.empty(len(rows), np.int64)
-    v = np.empty(len(rows), np.int64)
-    length = np.empty(len(rows), float)
-    flags = np.empty(len(rows), bool)
-    for k, (a, b, w, req, where) in enumerate(rows):
-        if a == b:
-            raise GraphError(f"{where}: self-loop at node {a!r} is not a member between two nodes")
-        try:
-            w = float(w)
-        except (TypeError, ValueError):
-            raise GraphError(f"{where}: length {w!r} is not a number") from None
-        if not math.isfinite(w):
-            raise GraphError(f"{where}: length {w!r} is not finite")
-        if w <= 0.0:
-            raise GraphError(f"{where}: length {w!r} must be positive")
-        u[k] = index.setdefault(a, len(index))
-        v[k] = index.setdefault(b, len(index))
-        length[k] = w
-        flags[k] = req
+    a_ids, b_ids, weights, flags = zip(*rows, strict=True)
+
+    def where(k: int) -> str:
+        return f"member {k} ({a_ids[k]!r}, {b_ids[k]!r})"
+
+    loops = [k for k, (a, b) in enumerate(zip(a_ids, b_ids, strict=True)) if a == b]
+    if loops:
+        raise GraphError(f"{where(loops[0])}: self-loop is not a member between two nodes")
+    try:
+        length = np.asarray(weights, dtype=float)
+    except (TypeError, ValueError):
+        k = next(k for k, w in enumerate(weights) if not _is_number(w))
+        raise GraphError(f"{where(k)}: length {weights[k]!r} is not a number") from None
+    bad = np.flatnonzero(~np.isfinite(length) | (length <= 0.0))
+    if bad.size:
+        k = int(bad[0])
+        raise GraphError(f"{where(k)}: length {weights[k]!r} must be positive and finite")
+    index = dict.fromkeys(x for pair in zip(a_ids, b_ids, strict=True) for x in pair)
+    for i, node in enumerate(index):
+        index[node] = i
+    u = np.fromiter((index[a] for a in a_ids), np.int64, len(rows))
+    v = np.fromiter((index[b] for b in b_ids), np.int64, len(rows))
     nodes = tuple(index)
-    if required is not None:
-        flags = _required_mask(required, nodes, index, u, v)
-    return EdgeList(nodes, u, v, length, flags)
+    mask = np.asarray(flags, bool) if required is None else _required_mask(required, nodes,
+                                                                          index, u, v)
+    return EdgeList(nodes, u, v, length, mask)
+
+
+def _is_number(w: object) -> bool:
+    try:
+        float(w)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return False
+    return True
 
 
 def _required_mask(required: object, nodes: tuple, index: dict, u: np.ndarray,
@@ -122,7 +132,7 @@ def _required_mask(required: object, nodes: tuple, index: dict, u: np.ndarray,
     return np.array([frozenset((int(a), int(b))) in pairs for a, b in zip(u, v, strict=True)])
 
 
-def _rows(source: object) -> Iterable[tuple[Hashable, Hashable, object, bool, str]]:
+def _rows(source: object) -> Iterable[tuple[Hashable, Hashable, object, bool]]:
     graph = getattr(source, "graph", None)
     if isinstance(graph, nx.Graph):
         source = graph
@@ -130,14 +140,11 @@ def _rows(source: object) -> Iterable[tuple[Hashable, Hashable, object, bool, st
         data = source.edges(keys=True, data=True) if source.is_multigraph() else (
             (a, b, None, d) for a, b, d in source.edges(data=True))
         for a, b, key, d in data:
-            where = f"member ({a!r}, {b!r}" + (f", key {key!r})" if key is not None else ")")
-            if "length" in d:
-                w = d["length"]
-            elif "weight" in d:
-                w = d["weight"]
-            else:
+            w = d.get("length", d.get("weight"))
+            if w is None:
+                where = f"member ({a!r}, {b!r}" + (f", key {key!r})" if key is not None else ")")
                 raise GraphError(f"{where}: no 'length' attribute")
-            yield a, b, w, bool(d.get("required", True)), where
+            yield a, b, w, bool(d.get("required", True))
         return
     if isinstance(source, str | bytes | Path) or not isinstance(source, Iterable):
         raise GraphError(f"expected a networkx graph or (u, v, length) tuples, got "
@@ -145,7 +152,7 @@ def _rows(source: object) -> Iterable[tuple[Hashable, Hashable, object, bool, st
     for k, row in enumerate(source):
         if not isinstance(row, tuple | list | Sequence) or len(row) not in (3, 4):
             raise GraphError(f"member {k}: expected (u, v, length[, required]), got {row!r}")
-        yield row[0], row[1], row[2], bool(row[3]) if len(row) == 4 else True, f"member {k}"
+        yield row[0], row[1], row[2], bool(row[3]) if len(row) == 4 else True
 
 
 def read_csv(path: str | Path) -> EdgeList:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Hashable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import networkx as nx
 import numpy as np
@@ -37,8 +38,7 @@ from planners.tjoin import path_members, shortest_graph, tjoin_closure, tjoin_sp
 METHODS = ("exact", "thesis", "closure")
 
 
-@dataclass(frozen=True)
-class RouteStep:
+class RouteStep(NamedTuple):
     """One member walked from `u` to `v`; `member` indexes the input members (input order)."""
 
     u: Hashable
@@ -215,14 +215,15 @@ def _walk(edges: EdgeList, walked: np.ndarray, s: int, t: int, method: str,
         via = via[i + 1:] + via[:i]
         if nodes[0] != s:
             nodes, via = nodes[::-1], via[::-1]
-    seen = np.zeros(edges.num_members, bool)
+    seen = bytearray(edges.num_members)
+    names, members = edges.nodes, ids.tolist()
+    required, lengths = edges.required.tolist(), edges.length.tolist()
     steps = []
     for a, b, k in zip(nodes[:-1], nodes[1:], via, strict=True):
-        member = int(ids[k])
-        dead = bool(seen[member] or not edges.required[member])
-        seen[member] = True
-        steps.append(RouteStep(edges.nodes[a], edges.nodes[b], member,
-                               float(edges.length[member]), dead))
+        member = members[k]
+        steps.append(RouteStep(names[a], names[b], member, lengths[member],
+                               bool(seen[member]) or not required[member]))
+        seen[member] = 1
     required_length = float(edges.length[edges.required].sum())
     length = float(edges.length[ids].sum())
     order = (edges.nodes[s],) + tuple(st.v for st in steps)

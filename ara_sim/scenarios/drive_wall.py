@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ara_sim import ConfigError
 from ara_sim.record import Recorder
 from ara_sim.runner import run_loop
 from ara_sim.scenarios import RunOptions, register
-from ara_sim.sim_backend import SimBackend, SimConfig
+from ara_sim.backends import make_backend
+from ara_sim.sim_backend import SimConfig
 from controllers.drive import DriveConfig, DriveStraight
 from scenes.fixtures import build_fixture
 
@@ -22,14 +22,10 @@ HOLD_S = 10.0
 
 @register("drive-wall", "mobile mode up a vertical steel wall: drive 0.5 m, stop, hold 10 s")
 def run(options: RunOptions) -> dict:
-    if options.backend != "sim":
-        raise ConfigError(f"backend {options.backend!r} is not available (only 'sim' for now)")
     spec = build_fixture("wall", options.seed)
     # the drive needs no camera; a recording shows its view twice a second
-    backend = SimBackend(
-        spec, SimConfig(seed=options.seed, camera=options.record is not None, camera_rate_hz=2.0)
-    )
-    backend.configure()
+    config = SimConfig(seed=options.seed, camera=options.record is not None, camera_rate_hz=2.0)
+    backend = make_backend(options.backend, spec, config)
     backend.activate()
     twin = backend.twin
     recorder = (

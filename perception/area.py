@@ -43,9 +43,9 @@ class AreaConfig:
     m_closest: int = 3
     tolerance: float = 0.02
     margin_m: float = 0.0
-    grid_step_m: float = 0.02
+    grid_step_m: float = 0.01
     angle_step_deg: float = 5.0
-    max_grid_centres: int = 400
+    max_grid_centres: int = 600
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,8 @@ description. `ara-sim scenarios` lists them; `ara-sim run NAME` runs one.
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -38,8 +40,9 @@ def register(name: str, summary: str):
 
 
 def all_scenarios() -> dict[str, Scenario]:
-    from ara_sim.scenarios import drive_wall  # noqa: F401  (registers)
-
+    """Every registered scenario: each module of this package registers its own on import."""
+    for info in pkgutil.iter_modules(__path__):
+        importlib.import_module(f"{__name__}.{info.name}")
     return dict(sorted(_REGISTRY.items()))
 
 

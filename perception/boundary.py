@@ -10,9 +10,9 @@ The slices' extreme points cannot see a hole or a notch that does not reach a sl
 they are an unordered set, so the area check cannot use them to decide whether a foot overhangs.
 `outline_polygon` is the addition that makes the area check safe: an occupancy raster of the
 plane's inliers in the plane's own 2-D coordinates (cell = voxel size), its empty cells with
-six or more occupied neighbours filled (gaps between samples, not the corners of notches), and
-traced into a polygon with holes. A cell reaches up to one
-cell past the last sample, and a depth camera loses the samples nearest an edge, so the outline
+five or more occupied neighbours filled (gaps between samples; a notch's inner corner gains at
+most one cell), and traced into a polygon with holes. A cell reaches up to one cell past the
+last sample, and a depth camera loses the samples nearest an edge, so the outline
 lies within about a cell of the true edge either way (`shrink_m` trades area for margin). Holes
 and notches wider than about two cells survive; the outline is ordered (shapely rings).
 """
@@ -93,6 +93,7 @@ def outline_polygon(
     close_cells: int = 1,
     min_hole_cells: int = 4,
     shrink_m: float = 0.0,
+    fill_neighbours: int = 5,
 ) -> Polygon | MultiPolygon:
     """Ordered outline (with holes) of 2-D samples `points_xy` (N, 2) [m] of a planar surface.
 
@@ -115,8 +116,8 @@ def outline_polygon(
     grid[ij[:, 0] - lo[0], ij[:, 1] - lo[1]] = True
     kernel = np.ones((3, 3), dtype=np.int16)
     kernel[1, 1] = 0
-    for _ in range(close_cells):  # fill pits between samples, not the corners of notches
-        grid |= ndimage.convolve(grid.astype(np.int16), kernel, mode="constant") >= 6
+    for _ in range(close_cells):  # fill pits between samples
+        grid |= ndimage.convolve(grid.astype(np.int16), kernel, mode="constant") >= fill_neighbours
     holes, n_holes = ndimage.label(~grid)
     if n_holes > 1:
         sizes = np.bincount(holes.ravel())

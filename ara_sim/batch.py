@@ -1,0 +1,323 @@
+"""Batches of seeded scenario trials on a local process pool or a Ray cluster.
+
+Trial i of a batch with seed S runs the scenario with the seed drawn from
+`numpy.random.SeedSequence(S, spawn_key=(i,))` (the i-th child of `SeedSequence(S).spawn`), so a
+trial's seed depends on S and i only: both engines, any worker count and a resumed batch run the
+same trials. A trial that raises is a failed trial with its reason, never a crashed batch.
+
+With an output directory the batch writes `batch.json` (scenario and seed, written first),
+`trials.jsonl` (one JSON line per finished trial, appended as trials finish) and `summary.json`
+(written whole at the end). Run again with the same directory it loads the finished trials,
+drops a line cut short by an interruption, and runs only the missing ones: exactly N trials,
+none twice.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import socket
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from ara_sim import ConfigError, OutputError
+from ara_sim.outputs import atomic_path, write_text_atomic
+
+Z_95 = 1.959963984540054  # two-sided 95 % standard normal quantile
+TIMING_SUFFIXES = ("wall_time_s", "wall_s", "_ms")  # keys that measure the machine, not the run
+COUNTERS = ("falls", "refused", "safety_violations", "jumps_attempted", "jumps_succeeded")
+TRIALS_FILE, SUMMARY_FILE, META_FILE = "trials.jsonl", "summary.json", "batch.json"
+
+
+@dataclass(frozen=True)
+class BatchConfig:
+    """One batch: `trials` runs of `scenario`, seeds from `SeedSequence(seed)`."""
+
+    scenario: str
+    trials: int
+    seed: int = 0
+    workers: int | None = None  # default: one per core
+    engine: str = "local"  # "local" or "ray"
+    address: str | None = None  # Ray cluster address; None starts a local Ray
+    out: str | None = None
+
+
+def trial_seed(seed: int, index: int) -> int:
+    """The scenario seed of trial `index` (0-based) of a batch seeded `seed`: in [0, 2**31)."""
+    state = np.random.SeedSequence(seed, spawn_key=(index,)).generate_state(1, np.uint32)
+    return int(state[0] >> 1)
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion; (0, 1) for no trials."""
+    if trials <= 0:
+        return 0.0, 1.0
+    p = successes / trials
+    z2n = z * z / trials
+    centre = (p + z2n / 2) / (1 + z2n)
+    half = z / (1 + z2n) * math.sqrt(p * (1 - p) / trials + z2n / (4 * trials))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _plain(value):
+    """JSON-ready copy of a result: numpy scalars/arrays and tuples become plain values."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    return str(value)
+
+
+def failure_reason(result: dict) -> str | None:
+    """Why a trial failed (None when it succeeded): the scenario's own reason when it gives one."""
+    if result.get("success"):
+        return None
+    for key in ("error", "failure_reason", "reason"):
+        if result.get(key):
+            return str(result[key])
+    reasons = result.get("failure_reasons")
+    if reasons:
+        return str(reasons[0] if isinstance(reasons, list) else reasons)
+    if result.get("falls"):
+        return "fell"
+    if result.get("safety_violations"):
+        return "safety violation"
+    return "unspecified"
+
+
+def run_trial(scenario: str, index: int, seed: int) -> dict:
+    """Run one trial in this process; never raises for an error inside the scenario."""
+    from ara_sim.scenarios import RunOptions, get
+
+    try:
+        result = _plain(get(scenario).run(RunOptions(seed=seed)))
+        result["success"] = bool(result.get("success"))
+    except Exception as exc:  # a trial that raises is a failed trial
+        result = {"success": False, "error": f"{type(exc).__name__}: {exc}"}
+    result.update(index=index, seed=seed, scenario=scenario)
+    result["failure_reason"] = failure_reason(result)
+    return result
+
+
+def comparable(trial: dict) -> dict:
+    """A trial without its machine timings: what two runs of the same trial must share."""
+    return {
+        k: comparable(v) if isinstance(v, dict) else v
+        for k, v in trial.items()
+        if not k.endswith(TIMING_SUFFIXES)
+    }
+
+
+def summarize(config: BatchConfig, trials: list[dict], **extra) -> dict:
+    """The batch's summary: success rate with its Wilson 95 % interval, counters, failures."""
+    trials = sorted(trials, key=lambda t: t["index"])
+    n = len(trials)
+    successes = sum(1 for t in trials if t["success"])
+    low, high = wilson_interval(successes, n)
+    counters = {
+        key: int(sum(_count(t.get(key)) for t in trials))
+        for key in COUNTERS
+        if key in ("falls", "refused") or any(key in t for t in trials)
+    }
+    return {
+        "scenario": config.scenario,
+        "seed": config.seed,
+        "trials": n,
+        "successes": successes,
+        "success_rate": successes / n if n else 0.0,
+        "wilson_low": low,
+        "wilson_high": high,
+        **counters,
+        "errors": sum(1 for t in trials if "error" in t),
+        "failed_seeds": [t["seed"] for t in trials if not t["success"]],
+        "failure_reasons": dict(Counter(t["failure_reason"] for t in trials if not t["success"])),
+        **extra,
+    }
+
+
+def _count(value) -> float:
+    if isinstance(value, bool):
+        return int(value)
+    if isinstance(value, int | float):
+        return value
+    if isinstance(value, list | dict):
+        return len(value)
+    return 0
+
+
+# ------------------------------------------------------------------------- output directory
+class TrialStore:
+    """The `--out` directory: meta, finished trials (appended), summary (written whole)."""
+
+    def __init__(self, directory: str | os.PathLike, config: BatchConfig):
+        self.dir = Path(directory)
+        if self.dir.exists() and not self.dir.is_dir():
+            raise OutputError(f"--out {self.dir} exists and is not a directory")
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot create --out {self.dir}: {exc.strerror}") from exc
+        if not os.access(self.dir, os.W_OK):
+            raise OutputError(f"cannot write --out {self.dir}: directory is not writable")
+        meta = {"scenario": config.scenario, "seed": config.seed}
+        meta_path = self.dir / META_FILE
+        if meta_path.exists():
+            try:
+                old = json.loads(meta_path.read_text())
+            except (OSError, ValueError) as exc:
+                raise OutputError(f"{meta_path} is unreadable: {exc}") from exc
+            if {k: old.get(k) for k in meta} != meta:
+                raise ConfigError(
+                    f"--out {self.dir} holds a batch of {old.get('scenario')!r} seed "
+                    f"{old.get('seed')}, not {config.scenario!r} seed {config.seed}"
+                )
+        else:
+            write_text_atomic(meta_path, json.dumps(meta) + "\n")
+        self.path = self.dir / TRIALS_FILE
+        self.finished = self._load()
+
+    def _load(self) -> dict[int, dict]:
+        """Finished trials by index; a cut-short or unreadable line is dropped (rerun)."""
+        if not self.path.exists():
+            return {}
+        done: dict[int, dict] = {}
+        kept = []
+        for line in self.path.read_text().splitlines(keepends=True):
+            try:
+                trial = json.loads(line) if line.endswith("\n") else None
+            except ValueError:
+                trial = None
+            if isinstance(trial, dict) and isinstance(trial.get("index"), int):
+                if trial["index"] not in done:
+                    done[trial["index"]] = trial
+                    kept.append(line)
+        with atomic_path(self.path) as tmp:  # rewrite without the dropped lines
+            tmp.write_text("".join(kept))
+        return done
+
+    def append(self, trial: dict) -> None:
+        with self.path.open("a") as f:
+            f.write(json.dumps(trial) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        self.finished[trial["index"]] = trial
+
+    def stale_summary(self) -> None:
+        (self.dir / SUMMARY_FILE).unlink(missing_ok=True)
+
+    def write_summary(self, summary: dict) -> Path:
+        return write_text_atomic(self.dir / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
+
+
+# ------------------------------------------------------------------------- engines
+def _local(config: BatchConfig, todo: list[tuple[int, int]], workers: int) -> Iterator[dict]:
+    ctx = get_context("forkserver" if sys.platform.startswith("linux") else "spawn")
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    try:
+        pending = {pool.submit(run_trial, config.scenario, i, s) for i, s in todo}
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield future.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def check_ray_address(address: str, timeout_s: float = 5.0) -> None:
+    """Fail in one line, fast, when a Ray address's host:port does not answer."""
+    if address in ("auto", "local"):
+        return
+    hostport = address.split("://", 1)[-1].rstrip("/")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        raise ConfigError(f"--address must be HOST:PORT (or ray://HOST:PORT), got {address!r}")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise ConfigError(f"cannot reach the Ray cluster at {address}: {exc}") from exc
+
+
+def _ray(config: BatchConfig, todo: list[tuple[int, int]], workers: int) -> Iterator[dict]:
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError(
+            "--engine ray needs Ray: pip install 'ara-sim[distributed]'"
+        ) from None
+    if config.address:
+        check_ray_address(config.address)
+        ray.init(address=config.address, log_to_driver=False, logging_level="ERROR")
+    else:
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
+                 logging_level="ERROR")
+    try:
+        remote = ray.remote(num_cpus=1)(run_trial)
+        pending = [remote.remote(config.scenario, i, s) for i, s in todo]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                yield ray.get(ref)
+    finally:
+        ray.shutdown()
+
+
+ENGINES: dict[str, Callable[[BatchConfig, list[tuple[int, int]], int], Iterator[dict]]] = {
+    "local": _local,
+    "ray": _ray,
+}
+
+
+def run_batch(config: BatchConfig, progress: bool = False) -> tuple[dict, list[dict]]:
+    """Run (or finish) a batch; returns its summary and its trials in index order."""
+    from ara_sim.scenarios import get
+
+    get(config.scenario)  # unknown scenario: ConfigError before any work
+    if config.trials <= 0:
+        raise ConfigError(f"--trials must be positive, got {config.trials}")
+    if config.workers is not None and config.workers <= 0:
+        raise ConfigError(f"--workers must be positive, got {config.workers}")
+    if config.seed < 0:
+        raise ConfigError(f"--seed must be non-negative, got {config.seed}")
+    if config.engine not in ENGINES:
+        raise ConfigError(f"unknown engine {config.engine!r} (choose from {', '.join(ENGINES)})")
+    store = TrialStore(config.out, config) if config.out else None
+    finished = {i: t for i, t in (store.finished if store else {}).items() if i < config.trials}
+    todo = [(i, trial_seed(config.seed, i)) for i in range(config.trials) if i not in finished]
+    resumed = len(finished)
+    workers = max(1, min(config.workers or os.cpu_count() or 1, len(todo) or 1))
+    start = time.perf_counter()
+    if todo:
+        if store:
+            store.stale_summary()
+        from tqdm import tqdm
+
+        with tqdm(total=config.trials, initial=resumed, disable=not progress, file=sys.stderr,
+                  desc=config.scenario, unit="trial") as bar:
+            for trial in ENGINES[config.engine](config, todo, workers):
+                finished[trial["index"]] = trial
+                if store:
+                    store.append(trial)
+                bar.update(1)
+    trials = [finished[i] for i in sorted(finished)]
+    summary = summarize(config, trials, engine=config.engine, workers=workers, resumed=resumed,
+                        wall_time_s=time.perf_counter() - start)
+    if store:
+        store.write_summary(summary)
+    return summary, trials

@@ -204,14 +204,18 @@ def _feature_line_ends(xy: np.ndarray, centre: np.ndarray, borders: list[np.ndar
 
 
 def _clip_to_steel(centre: np.ndarray, end: np.ndarray, steel) -> np.ndarray:
-    """`end` if on steel, else the farthest point the segment from `centre` reaches on steel."""
-    seg = LineString([centre, end])
-    if steel.covers(shapely.Point(end)) or not steel.covers(shapely.Point(centre)):
+    """`end` if on the steel piece that holds `centre`, else the farthest point the segment
+    from `centre` reaches on that piece."""
+    pieces = list(getattr(steel, "geoms", [steel]))
+    home = next((q for q in pieces if q.covers(shapely.Point(centre))), None)
+    if home is None or home.covers(shapely.Point(end)):
         return end
-    part = seg.intersection(steel)
-    pieces = getattr(part, "geoms", [part])
-    own = min(pieces, key=lambda q: q.distance(shapely.Point(centre)))
-    coords = np.asarray(own.coords) if own.geom_type == "LineString" else np.array([centre])
+    part = LineString([centre, end]).intersection(home)
+    runs = [q for q in getattr(part, "geoms", [part]) if q.geom_type == "LineString"]
+    if not runs:
+        return centre
+    own = min(runs, key=lambda q: q.distance(shapely.Point(centre)))
+    coords = np.asarray(own.coords)
     return coords[np.argmax(np.linalg.norm(coords - centre, axis=1))]
 
 

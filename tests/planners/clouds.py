@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 from shapely import affinity
-from shapely.geometry import MultiLineString, Polygon, box
+from shapely.geometry import LineString, MultiLineString, Polygon, box
 
 from planners.footprint import Footprint
 from scenes.flat_bars import layout
@@ -46,7 +46,8 @@ def truth_clusters(shape: str, seed: int, density: float = 10000.0, noise_m: flo
 
 
 def graph_scores(truth, segments: np.ndarray, outline: Polygon, step_m: float = 0.005):
-    """(worst fraction of a true centre line within w/2 of an edge, worst on-steel edge share)."""
+    """(worst share of a true centre line within w/2 of an edge, worst share of an edge's length
+    on steel (1 mm tolerance))."""
     lines = MultiLineString([list(map(tuple, s)) for s in segments])
     covered = []
     for bar in truth.bars:
@@ -56,10 +57,9 @@ def graph_scores(truth, segments: np.ndarray, outline: Polygon, step_m: float = 
         covered.append(float(np.mean(shapely.distance(lines, pts) <= bar.width / 2)))
     steel = outline.buffer(1e-3)
     on = []
-    for a, b in segments:
-        f = np.linspace(0, 1, max(5, int(np.linalg.norm(b - a) / step_m)))
-        pts = a + f[:, None] * (b - a)
-        on.append(float(np.mean(shapely.contains_xy(steel, pts[:, 0], pts[:, 1]))))
+    for a, b in segments:  # exact share of the edge's length on steel
+        edge = LineString([a, b])
+        on.append(1.0 - edge.difference(steel).length / max(edge.length, 1e-12))
     return min(covered), min(on)
 
 

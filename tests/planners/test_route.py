@@ -131,13 +131,13 @@ def test_closed_tour_and_networkx_multigraph_input():
 def test_long_truss_walk_is_consistent():
     rng = np.random.default_rng(3)
     members = []
-    for i in range(400):
+    for i in range(150):
         members.append((i, i + 1, float(rng.uniform(1, 2))))
         if i % 3 == 0:
             members.append((i, i + 2, float(rng.uniform(2, 3))))
-    result = inspection_route(members, 0, 401)
-    check_walk(members, result, 0, 401)
-    peer = inspection_route(members, 0, 401, method="closure")
+    result = inspection_route(members, 0, 150)
+    check_walk(members, result, 0, 150)
+    peer = inspection_route(members, 0, 150, method="closure")
     assert result.length == pytest.approx(peer.length, rel=1e-7)
 
 

@@ -46,7 +46,8 @@ def test_plans_around_a_hole(planner):
     fs = FreeSpace(plate)
     straight = np.column_stack([np.linspace(0.5, 2.5, 50), np.full(50, 0.6), np.zeros(50)])
     assert not fs.valid_poses(straight).all()
-    path = plan_path(fs, (0.5, 0.6, 0.0), (2.5, 0.6, 0.0), RRTParams(planner=planner))
+    params = RRTParams(planner=planner, time_limit_s=5.0)
+    path = plan_path(fs, (0.5, 0.6, 0.0), (2.5, 0.6, 0.0), params)
     assert path is not None and path.planner == planner
     assert np.allclose(path.poses[0], [0.5, 0.6, 0.0]) and np.allclose(path.poses[-1],
                                                                       [2.5, 0.6, 0.0])

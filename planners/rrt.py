@@ -48,7 +48,8 @@ class RRTParams:
 
 @dataclass(frozen=True)
 class Path:
-    """A planned wheel path: poses (k, 3) = (x [m], y [m], yaw [rad]), every one on steel."""
+    """A planned wheel path: poses (k, 3) = (x [m], y [m], yaw [rad]), every one on steel;
+    `length_m` is the length of its (x, y) trace."""
 
     poses: np.ndarray
     length_m: float
@@ -114,10 +115,10 @@ def plan_path(free_space: FreeSpace, start_pose: object, goal_pose: object,
             simplifier = og.PathSimplifier(info)
             simplifier.reduceVertices(path)
             simplifier.ropeShortcutPath(path)
-        length = float(path.length())
-        path.interpolate(max(2, int(math.ceil(length / p.output_step_m)) + 1))
+        path.interpolate(max(2, int(math.ceil(path.length() / p.output_step_m)) + 1))
         poses = np.array([[s.getX(), s.getY(), s.getYaw()] for s in path.getStates()])
         if free_space.valid_poses(poses).all():
+            length = float(np.linalg.norm(np.diff(poses[:, :2], axis=0), axis=1).sum())
             return Path(poses, length, time.perf_counter() - t0, p.planner)
     return None
 

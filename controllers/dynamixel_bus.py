@@ -1,0 +1,149 @@
+"""The arm's servo bus: six Dynamixel servos (IDs 1-6) on Protocol 2.0 via the official SDK.
+
+Uses ROBOTIS `dynamixel_sdk` unchanged: `PortHandler` for the port, `PacketHandler(2.0)` for
+ping and single writes, `GroupSyncWrite` for the six goal positions in one packet and
+`GroupSyncRead` for present velocity and position (addresses 128-135, one packet out, six
+status packets back). Control-table addresses and units are the X-series' (XM430):
+
+| entry             | address | bytes | unit                                   |
+| ----------------- | ------- | ----- | -------------------------------------- |
+| Torque Enable     | 64      | 1     | 0 / 1                                  |
+| Profile Velocity  | 112     | 4     | 0.229 rev/min                          |
+| Goal Position     | 116     | 4     | 4096 pulses / rev, 2048 = 0 rad        |
+| Present Velocity  | 128     | 4     | 0.229 rev/min, signed                  |
+| Present Position  | 132     | 4     | 4096 pulses / rev, signed              |
+
+Joint i of the robot is servo ID i. Every SDK failure becomes a `BackendError` naming the ID.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import math
+import os
+
+import dynamixel_sdk as sdk
+import serial
+
+from controllers.hardware import N_JOINTS, BackendError
+
+ADDR_MODEL_NUMBER = 0
+ADDR_TORQUE_ENABLE = 64
+ADDR_PROFILE_VELOCITY = 112
+ADDR_GOAL_POSITION = 116
+ADDR_PRESENT_VELOCITY = 128
+ADDR_PRESENT_POSITION = 132
+PULSES_PER_REV = 4096
+CENTER_PULSE = 2048
+VELOCITY_UNIT_RAD_S = 0.229 * 2.0 * math.pi / 60.0
+SERVO_IDS = tuple(range(1, N_JOINTS + 1))
+
+
+def rad_to_pulse(q_rad: float) -> int:
+    return CENTER_PULSE + round(q_rad * PULSES_PER_REV / (2.0 * math.pi))
+
+
+def pulse_to_rad(pulse: int) -> float:
+    return (pulse - CENTER_PULSE) * 2.0 * math.pi / PULSES_PER_REV
+
+
+def _signed32(value: int) -> int:
+    return value - (1 << 32) if value & 0x80000000 else value
+
+
+class DynamixelBus:
+    """Open the bus, check every servo answers, then write goals and read states in groups."""
+
+    def __init__(self, url: str, baud: int = 1_000_000, ids: tuple[int, ...] = SERVO_IDS):
+        self.url = url
+        self.baud = baud
+        self.ids = ids
+        self.port: sdk.PortHandler | None = None
+        self.packet = sdk.PacketHandler(2.0)
+        self.comm_errors = 0
+
+    def open(self) -> None:
+        if not os.path.exists(self.url):
+            raise BackendError(f"Dynamixel port {self.url} does not exist")
+        port = sdk.PortHandler(self.url)
+        if port.getCFlagBaud(self.baud) <= 0:
+            raise BackendError(f"baud rate {self.baud} is not a Dynamixel rate")
+        port.baudrate = self.baud
+        try:
+            port.openPort()
+            fcntl.flock(port.ser.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError as exc:
+            port.closePort()
+            busy = f"Dynamixel port {self.url} is busy (held by another process)"
+            raise BackendError(busy) from exc
+        except (serial.SerialException, OSError) as exc:
+            raise BackendError(f"cannot open Dynamixel port {self.url}: {exc}") from exc
+        self.port = port
+        for dxl_id in self.ids:
+            _, result, error = self.packet.ping(port, dxl_id)
+            if result != sdk.COMM_SUCCESS or error:
+                self.close()
+                raise BackendError(
+                    f"Dynamixel ID {dxl_id} does not answer on {self.url} at {self.baud} baud "
+                    f"({self.packet.getTxRxResult(result)})"
+                )
+
+    def close(self) -> None:
+        if self.port is not None and self.port.is_open:
+            self.port.closePort()
+        self.port = None
+
+    def _check(self, dxl_id: int, result: int, error: int, what: str) -> None:
+        if result != sdk.COMM_SUCCESS or error:
+            self.comm_errors += 1
+            detail = (
+                self.packet.getTxRxResult(result)
+                if result != sdk.COMM_SUCCESS
+                else self.packet.getRxPacketError(error)
+            )
+            raise BackendError(f"Dynamixel ID {dxl_id}: {what} failed ({detail})")
+
+    def set_torque(self, on: bool) -> None:
+        for dxl_id in self.ids:
+            result, error = self.packet.write1ByteTxRx(
+                self.port, dxl_id, ADDR_TORQUE_ENABLE, int(on)
+            )
+            self._check(dxl_id, result, error, "torque enable")
+
+    def set_profile_velocity(self, speed_rad_s: float) -> None:
+        units = max(1, round(speed_rad_s / VELOCITY_UNIT_RAD_S))
+        for dxl_id in self.ids:
+            result, error = self.packet.write4ByteTxRx(
+                self.port, dxl_id, ADDR_PROFILE_VELOCITY, units
+            )
+            self._check(dxl_id, result, error, "profile velocity")
+
+    def write_goals(self, q_rad: tuple[float, ...]) -> None:
+        group = sdk.GroupSyncWrite(self.port, self.packet, ADDR_GOAL_POSITION, 4)
+        for dxl_id, q in zip(self.ids, q_rad, strict=True):
+            pulse = rad_to_pulse(q) & 0xFFFFFFFF
+            group.addParam(dxl_id, list(pulse.to_bytes(4, "little")))
+        result = group.txPacket()
+        if result != sdk.COMM_SUCCESS:
+            self.comm_errors += 1
+            raise BackendError(f"Dynamixel goal write failed ({self.packet.getTxRxResult(result)})")
+
+    def read_state(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Present positions [rad] and velocities [rad/s] of all servos, in ID order."""
+        group = sdk.GroupSyncRead(self.port, self.packet, ADDR_PRESENT_VELOCITY, 8)
+        for dxl_id in self.ids:
+            group.addParam(dxl_id)
+        result = group.txRxPacket()
+        if result != sdk.COMM_SUCCESS:
+            self.comm_errors += 1
+            raise BackendError(f"Dynamixel state read failed ({self.packet.getTxRxResult(result)})")
+        pos, vel = [], []
+        for dxl_id in self.ids:
+            if not group.isAvailable(dxl_id, ADDR_PRESENT_VELOCITY, 8):
+                self.comm_errors += 1
+                raise BackendError(f"Dynamixel ID {dxl_id}: no state in the sync read")
+            v = _signed32(group.getData(dxl_id, ADDR_PRESENT_VELOCITY, 4))
+            p = _signed32(group.getData(dxl_id, ADDR_PRESENT_POSITION, 4))
+            vel.append(v * VELOCITY_UNIT_RAD_S)
+            pos.append(pulse_to_rad(p))
+        return tuple(pos), tuple(vel)

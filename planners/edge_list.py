@@ -76,10 +76,9 @@ def edge_list(graph_or_edges: object, required: object = None) -> EdgeList:
         e = graph_or_edges
         return EdgeList(e.nodes, e.u, e.v, e.length,
                         _required_mask(required, e.nodes, e.index(), e.u, e.v))
-    rows = list(_rows(graph_or_edges))
-    if not rows:
+    a_ids, b_ids, weights, flags = _columns(graph_or_edges)
+    if not a_ids:
         raise GraphError("graph has no members")
-    a_ids, b_ids, weights, flags = zip(*rows, strict=True)
 
     def where(k: int) -> str:
         return f"member {k} ({a_ids[k]!r}, {b_ids[k]!r})"
@@ -99,8 +98,8 @@ def edge_list(graph_or_edges: object, required: object = None) -> EdgeList:
     index = dict.fromkeys(x for pair in zip(a_ids, b_ids, strict=True) for x in pair)
     for i, node in enumerate(index):
         index[node] = i
-    u = np.fromiter((index[a] for a in a_ids), np.int64, len(rows))
-    v = np.fromiter((index[b] for b in b_ids), np.int64, len(rows))
+    u = np.fromiter((index[a] for a in a_ids), np.int64, len(a_ids))
+    v = np.fromiter((index[b] for b in b_ids), np.int64, len(b_ids))
     nodes = tuple(index)
     mask = np.asarray(flags, bool) if required is None else _required_mask(required, nodes,
                                                                           index, u, v)
@@ -132,27 +131,40 @@ def _required_mask(required: object, nodes: tuple, index: dict, u: np.ndarray,
     return np.array([frozenset((int(a), int(b))) in pairs for a, b in zip(u, v, strict=True)])
 
 
-def _rows(source: object) -> Iterable[tuple[Hashable, Hashable, object, bool]]:
+def _columns(source: object) -> tuple[tuple, tuple, tuple, tuple]:
+    """(first ends, second ends, lengths, required flags) of the members of `source`."""
     graph = getattr(source, "graph", None)
     if isinstance(graph, nx.Graph):
         source = graph
     if isinstance(source, nx.Graph):
-        data = source.edges(keys=True, data=True) if source.is_multigraph() else (
-            (a, b, None, d) for a, b, d in source.edges(data=True))
-        for a, b, key, d in data:
-            w = d.get("length", d.get("weight"))
-            if w is None:
-                where = f"member ({a!r}, {b!r}" + (f", key {key!r})" if key is not None else ")")
-                raise GraphError(f"{where}: no 'length' attribute")
-            yield a, b, w, bool(d.get("required", True))
-        return
+        return tuple(zip(*_graph_rows(source), strict=True)) or ((), (), (), ())
     if isinstance(source, str | bytes | Path) or not isinstance(source, Iterable):
         raise GraphError(f"expected a networkx graph or (u, v, length) tuples, got "
                          f"{type(source).__name__}")
-    for k, row in enumerate(source):
-        if not isinstance(row, tuple | list | Sequence) or len(row) not in (3, 4):
-            raise GraphError(f"member {k}: expected (u, v, length[, required]), got {row!r}")
-        yield row[0], row[1], row[2], bool(row[3]) if len(row) == 4 else True
+    rows = source if isinstance(source, list | tuple) else list(source)
+    if not rows:
+        return (), (), (), ()
+    sizes = {len(r) if isinstance(r, tuple | list | Sequence) else -1 for r in rows}
+    if not sizes <= {3, 4}:
+        k = next(k for k, r in enumerate(rows)
+                 if not isinstance(r, tuple | list | Sequence) or len(r) not in (3, 4))
+        raise GraphError(f"member {k}: expected (u, v, length[, required]), got {rows[k]!r}")
+    if sizes == {3}:
+        a_ids, b_ids, weights = zip(*rows, strict=True)
+        return a_ids, b_ids, weights, (True,) * len(rows)
+    return (tuple(r[0] for r in rows), tuple(r[1] for r in rows), tuple(r[2] for r in rows),
+            tuple(bool(r[3]) if len(r) == 4 else True for r in rows))
+
+
+def _graph_rows(g: nx.Graph) -> Iterable[tuple[Hashable, Hashable, object, bool]]:
+    data = g.edges(keys=True, data=True) if g.is_multigraph() else (
+        (a, b, None, d) for a, b, d in g.edges(data=True))
+    for a, b, key, d in data:
+        w = d.get("length", d.get("weight"))
+        if w is None:
+            where = f"member ({a!r}, {b!r}" + (f", key {key!r})" if key is not None else ")")
+            raise GraphError(f"{where}: no 'length' attribute")
+        yield a, b, w, bool(d.get("required", True))
 
 
 def read_csv(path: str | Path) -> EdgeList:

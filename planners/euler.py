@@ -11,11 +11,13 @@ import numpy as np
 from planners.errors import RouteError
 
 
-def euler_trail(num_nodes: int, u: np.ndarray, v: np.ndarray, start: int) -> list[tuple[int, int]]:
-    """Walk every edge (u[k], v[k]) exactly once from `start`: a list of (node, edge) steps.
+def euler_trail(num_nodes: int, u: np.ndarray, v: np.ndarray,
+                start: int) -> tuple[list[int], list[int]]:
+    """Walk every edge (u[k], v[k]) exactly once from `start`: (nodes, edges) in walking order.
 
-    The first step is (start, -1); each later step (x, k) arrives at node x along edge k. Raises
-    RouteError if the edges are not connected to `start` or the degrees admit no trail from it.
+    nodes[0] = start and edge edges[i] runs nodes[i] -> nodes[i + 1]. Raises RouteError if the
+    edges are not connected to `start`. The degrees must admit a trail from `start` (all even,
+    or `start` and one other node odd); the caller ensures it.
     """
     m = int(u.shape[0])
     order = np.argsort(np.concatenate([u, v]), kind="stable")
@@ -26,23 +28,27 @@ def euler_trail(num_nodes: int, u: np.ndarray, v: np.ndarray, start: int) -> lis
     ptr = offsets[:-1].tolist()
     stop = offsets[1:].tolist()
     used = bytearray(m)
-    stack = [(start, -1)]
-    trail: list[tuple[int, int]] = []
-    while stack:
-        x, via = stack[-1]
+    stack_nodes, stack_edges = [start], [-1]
+    nodes: list[int] = []
+    edges: list[int] = []
+    while stack_nodes:
+        x = stack_nodes[-1]
         p = ptr[x]
         end = stop[x]
         while p < end and used[edge_l[p]]:
             p += 1
         if p == end:
             ptr[x] = p
-            trail.append(stack.pop())
+            nodes.append(stack_nodes.pop())
+            edges.append(stack_edges.pop())
         else:
             ptr[x] = p + 1
             used[edge_l[p]] = 1
-            stack.append((ends_l[p], edge_l[p]))
-    trail.reverse()
-    if len(trail) != m + 1:
-        raise RouteError(f"the walked members are not connected to the start ({len(trail) - 1} "
+            stack_nodes.append(ends_l[p])
+            stack_edges.append(edge_l[p])
+    if len(nodes) != m + 1:
+        raise RouteError(f"the walked members are not connected to the start ({len(nodes) - 1} "
                          f"of {m} reachable)")
-    return trail
+    nodes.reverse()
+    edges.reverse()
+    return nodes, edges[1:]

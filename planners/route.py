@@ -206,9 +206,7 @@ def _walk(edges: EdgeList, walked: np.ndarray, s: int, t: int, method: str,
     u, v = edges.u[ids], edges.v[ids]
     if s != t:  # a phantom member t - s closes the trail into a circuit; cut the circuit there
         u, v = np.append(u, t), np.append(v, s)
-    trail = euler_trail(edges.num_nodes, u, v, s)
-    nodes = [x for x, _ in trail]
-    via = [k for _, k in trail[1:]]
+    nodes, via = euler_trail(edges.num_nodes, u, v, s)
     if s != t:
         i = via.index(ids.size)  # the phantom runs nodes[i] -> nodes[i + 1]
         nodes = nodes[i + 1:] + nodes[1:i + 1]

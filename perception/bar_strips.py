@@ -167,7 +167,9 @@ def _ridge_line(pts, half_w, free, cell, rng, k) -> np.ndarray:
     return idx[inl]
 
 
-def _fit_strip(xy: np.ndarray, centres: np.ndarray, half_w: np.ndarray, cell: float) -> Strip | None:
+def _fit_strip(
+    xy: np.ndarray, centres: np.ndarray, half_w: np.ndarray, cell: float
+) -> Strip | None:
     """The strip through ridge points `centres` (M, 2) with half-widths `half_w` (M,)."""
     if len(centres) < 2:
         return None
@@ -177,8 +179,9 @@ def _fit_strip(xy: np.ndarray, centres: np.ndarray, half_w: np.ndarray, cell: fl
     ridge_s = (centres - c) @ d
     for _ in range(3):  # refine the axis on the points beside the ridge (clear of junctions)
         rel = xy - c
-        near = (np.abs(rel @ np.array([-d[1], d[0]])) <= 0.75 * width) & (rel @ d >= ridge_s.min()) \
-            & (rel @ d <= ridge_s.max())
+        along = rel @ d
+        near = (np.abs(rel @ np.array([-d[1], d[0]])) <= 0.75 * width) \
+            & (along >= ridge_s.min()) & (along <= ridge_s.max())
         if near.sum() < 10:
             break
         c_new = xy[near].mean(axis=0)
@@ -213,7 +216,8 @@ def _occupied_area(xy: np.ndarray, cell_m: float) -> float:
 def _in_strip(pts: np.ndarray, strip: Strip, tol: float) -> np.ndarray:
     rel = pts - strip.point
     s, t = rel @ strip.direction, rel @ strip.normal
-    return (np.abs(t) <= strip.width_m / 2 + tol) & (s >= strip.s0_m - tol) & (s <= strip.s1_m + tol)
+    half = strip.width_m / 2 + tol
+    return (np.abs(t) <= half) & (s >= strip.s0_m - tol) & (s <= strip.s1_m + tol)
 
 
 def _along_extent(xy, p, d, width, cell) -> tuple[float, float]:

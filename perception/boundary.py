@@ -1,10 +1,11 @@
 """Algorithm 1 of the thesis (non-convex boundary by slicing), and the ordered outline it lacks.
 
 `slice_boundary` is Algorithm 1 as the thesis gives it: slice the planar cloud along x, y and z
-with slices of width alpha_s and keep the two farthest points of each slice. Departure: the
+with slices of width alpha_s and keep the two farthest points of each slice. Departures: the
 farthest pair of a slice is searched among the slice's extreme points in 16 directions (where
 the farthest pair of a set lies, on its hull) instead of all pairs, which is exact for the
-rectangular slices of a plate and O(k) instead of O(k^2).
+rectangular slices of a plate and O(k) instead of O(k^2); slices are rounded to a partition
+(each point in the one slice whose centre is nearest), all of them at once.
 
 The slices' extreme points cannot see a hole or a notch that does not reach a slice's ends, and
 they are an unordered set, so the area check cannot use them to decide whether a foot overhangs.
@@ -60,31 +61,43 @@ def slice_boundary(points: np.ndarray, alpha_s: float = 0.01) -> np.ndarray:
         raise InputError("boundary estimation needs at least 3 finite points")
     if not alpha_s > 0:
         raise InputError(f"slice width alpha_s must be positive, got {alpha_s}")
-    angles = np.linspace(0.0, np.pi, 16, endpoint=False)
+    angles = np.linspace(0.0, np.pi, 8, endpoint=False)
     dirs2 = np.stack([np.cos(angles), np.sin(angles)], axis=1)
     found: list[np.ndarray] = []
     for axis in range(3):
-        order = np.argsort(pts[:, axis], kind="stable")
-        sorted_pts = pts[order]
-        c = sorted_pts[:, axis]
-        d_min, d_max = float(c[0]), float(c[-1])
+        c = pts[:, axis]
+        d_min, d_max = float(c.min()), float(c.max())
+        # slice i (i >= 1) is centred at d_min + i * alpha_s and spans +- alpha_s / 2
+        slot = np.floor((c - d_min) / alpha_s + 0.5).astype(np.int64)
+        keep = slot >= 1 if d_max - d_min >= alpha_s else np.ones(len(c), dtype=bool)
+        if keep.sum() < 2:
+            continue
+        order = np.flatnonzero(keep)[np.argsort(slot[keep], kind="stable")]
+        sl = slot[order]
+        starts = np.flatnonzero(np.r_[True, sl[1:] != sl[:-1]])
+        group = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, sl.size]))
         others = [k for k in range(3) if k != axis]
-        n_slices = max(1, int(np.ceil((d_max - d_min) / alpha_s)))
-        centres = np.minimum(d_min + alpha_s * np.arange(1, n_slices + 1), d_max)
-        starts = np.searchsorted(c, centres - alpha_s / 2, side="left")
-        stops = np.searchsorted(c, centres + alpha_s / 2, side="right")
-        for a0, a1 in zip(starts, stops, strict=True):
-            if a1 - a0 < 2:
-                continue
-            members = sorted_pts[a0:a1]
-            proj = members[:, others] @ dirs2.T
-            cand = members[np.concatenate([proj.argmin(0), proj.argmax(0)])]
-            dist = np.linalg.norm(cand[:, None, :] - cand[None, :, :], axis=2)
-            a, b = np.unravel_index(np.argmax(dist), dist.shape)
-            found.extend([cand[a], cand[b]])
+        proj = pts[order][:, others] @ dirs2.T
+        cand = []
+        for sign in (1.0, -1.0):
+            for j in range(len(angles)):
+                v = sign * proj[:, j]
+                best = np.maximum.reduceat(v, starts)
+                hit = np.flatnonzero(v == best[group])
+                g = group[hit]
+                cand.append(order[hit[np.r_[True, g[1:] != g[:-1]]]])
+        cand_idx = np.stack(cand, axis=1)  # (slices, 16) point indices
+        cp = pts[cand_idx]
+        dist = np.linalg.norm(cp[:, :, None, :] - cp[:, None, :, :], axis=3)
+        flat = dist.reshape(len(cp), -1).argmax(axis=1)
+        ia, ib = np.unravel_index(flat, dist.shape[1:])
+        two = np.flatnonzero(np.diff(np.r_[starts, sl.size]) >= 2)
+        rows = np.arange(len(cp))[two]
+        found.append(cp[rows, ia[two]])
+        found.append(cp[rows, ib[two]])
     if not found:
         return np.empty((0, 3))
-    return np.unique(np.asarray(found), axis=0)
+    return np.unique(np.concatenate(found), axis=0)
 
 
 def outline_polygon(
@@ -136,11 +149,18 @@ def _raster_to_polygon(grid: np.ndarray, lo: np.ndarray, cell_m: float) -> Polyg
     padded = np.zeros((grid.shape[0], grid.shape[1] + 2), dtype=np.int8)
     padded[:, 1:-1] = grid
     diff = np.diff(padded, axis=1)
-    rows_s, cols_s = np.nonzero(diff == 1)
-    rows_e, cols_e = np.nonzero(diff == -1)
-    if rows_s.size == 0:
+    rows, c0 = np.nonzero(diff == 1)
+    _, c1 = np.nonzero(diff == -1)
+    if rows.size == 0:
         return Polygon()
-    x0 = (rows_s + lo[0]) * cell_m
-    boxes = shapely.box(x0, (cols_s + lo[1]) * cell_m, x0 + cell_m, (cols_e + lo[1]) * cell_m)
+    # merge runs with the same span in consecutive rows into one rectangle
+    order = np.lexsort((rows, c1, c0))
+    rows, c0, c1 = rows[order], c0[order], c1[order]
+    new = np.r_[True, (c0[1:] != c0[:-1]) | (c1[1:] != c1[:-1]) | (rows[1:] != rows[:-1] + 1)]
+    first = np.flatnonzero(new)
+    last = np.r_[first[1:] - 1, rows.size - 1]
+    x0 = (rows[first] + lo[0]) * cell_m
+    x1 = (rows[last] + 1 + lo[0]) * cell_m
+    boxes = shapely.box(x0, (c0[first] + lo[1]) * cell_m, x1, (c1[first] + lo[1]) * cell_m)
     merged = shapely.union_all(boxes, grid_size=cell_m / 64)
     return shapely.simplify(merged, cell_m / 100)

@@ -51,11 +51,23 @@ class PointCloud:
     def from_array(cls, points: np.ndarray, frame: str = "camera") -> PointCloud:
         """A cloud from any (N, 3) array, dropping rows that hold NaN or infinite values."""
         pts = as_points(points)
-        finite = np.isfinite(pts).all(axis=1)
-        return cls(pts if finite.all() else pts[finite], frame)
+        if not np.isfinite(pts).all():
+            pts = pts[np.isfinite(pts).all(axis=1)]
+        return _trusted(pts, frame)
 
     def __len__(self) -> int:
         return int(self.points.shape[0])
+
+
+def _trusted(points: np.ndarray, frame: str) -> PointCloud:
+    """A cloud from an array this module made and checked: finite float64 (N, 3), owned."""
+    if frame not in FRAMES:
+        raise InputError(f"unknown frame {frame!r} (choose from {', '.join(FRAMES)})")
+    cloud = object.__new__(PointCloud)
+    points.setflags(write=False)
+    object.__setattr__(cloud, "points", points)
+    object.__setattr__(cloud, "frame", frame)
+    return cloud
 
 
 def as_points(points: np.ndarray) -> np.ndarray:
@@ -76,7 +88,7 @@ def pass_through(
     if axis not in (0, 1, 2) or not low <= high:
         raise InputError(f"pass-through needs axis 0..2, low <= high; got {axis}, {low}, {high}")
     c = cloud.points[:, axis]
-    return PointCloud(cloud.points[(c >= low) & (c <= high)], cloud.frame)
+    return _trusted(cloud.points[(c >= low) & (c <= high)], cloud.frame)
 
 
 def voxel_downsample(cloud: PointCloud, voxel_m: float = 0.005) -> PointCloud:
@@ -88,15 +100,23 @@ def voxel_downsample(cloud: PointCloud, voxel_m: float = 0.005) -> PointCloud:
     ijk = np.floor(cloud.points / voxel_m).astype(np.int64)
     ijk -= ijk.min(axis=0)
     dims = ijk.max(axis=0) + 1
-    if float(dims[0]) * float(dims[1]) * float(dims[2]) >= 2.0**62:
+    cells = float(dims[0]) * float(dims[1]) * float(dims[2])
+    if cells >= 2.0**62:
         raise InputError(f"cloud too large for {voxel_m} m voxels")
     key = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
-    _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
+    if cells <= max(4 * len(key), 1 << 20):  # a dense grid: no sort needed
+        counts = np.bincount(key, minlength=int(cells))
+        occupied = np.flatnonzero(counts)
+        slot = np.zeros(int(cells), dtype=np.int64)
+        slot[occupied] = np.arange(occupied.size)
+        inverse, counts = slot[key], counts[occupied]
+    else:
+        _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
     sums = np.stack(
         [np.bincount(inverse, weights=cloud.points[:, k], minlength=counts.size) for k in range(3)],
         axis=1,
     )
-    return PointCloud(sums / counts[:, None], cloud.frame)
+    return _trusted(sums / counts[:, None], cloud.frame)
 
 
 def check_transform(transform: np.ndarray) -> np.ndarray:
@@ -115,7 +135,7 @@ def to_robot(cloud: PointCloud, camera_to_base: np.ndarray) -> PointCloud:
     if cloud.frame != "camera":
         raise InputError(f"to_robot needs a camera-frame cloud, got frame {cloud.frame!r}")
     T = check_transform(camera_to_base)
-    return PointCloud(cloud.points @ T[:3, :3].T + T[:3, 3], "robot")
+    return _trusted(cloud.points @ T[:3, :3].T + T[:3, 3], "robot")
 
 
 def load_cloud(path: str | Path, frame: str = "camera") -> PointCloud:

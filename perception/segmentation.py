@@ -92,7 +92,9 @@ def check_points_xy(points_xy: np.ndarray, minimum: int = 3) -> np.ndarray:
     return xy
 
 
-def border_lengths(xy: np.ndarray, labels: np.ndarray, cell_m: float) -> dict[tuple[int, int], float]:
+def border_lengths(
+    xy: np.ndarray, labels: np.ndarray, cell_m: float
+) -> dict[tuple[int, int], float]:
     """Length [m] of the border between every pair of labels, on a raster of cell `cell_m`."""
     ij = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
     shape = tuple(ij.max(axis=0) + 1)

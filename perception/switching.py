@@ -12,7 +12,10 @@ Departures from the thesis:
   outline of `boundary.py` (Algorithm 1's points are still computed and reported);
 - S_hc (Eq. 3.4) compares heights within `height_tolerance_m` instead of exact equality, and
   also requires the plane to be within `max_tilt_deg` of level (a wall at base height is not a
-  surface to drive onto).
+  surface to drive onto);
+- S also requires the corridor from the robot to the foot pose to be continuous steel at base
+  height (`corridor.py`), in the whole cloud the camera saw, so a flange beyond a gap at base
+  height does not switch the robot to mobile mode.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import numpy as np
 from perception.area import FOOT_W_L_M, AreaConfig, AreaResult, find_foot_placement
 from perception.boundary import from_plane_2d, outline_polygon, slice_boundary, to_plane_2d
 from perception.cloud import PointCloud, pass_through, to_robot, voxel_downsample
+from perception.corridor import CorridorCheck, corridor_clear
 from perception.errors import AraError
 from perception.planes import Plane, RansacConfig, detect_planes
 
@@ -35,6 +39,7 @@ class SwitchConfig:
     voxel_m: float = 0.005
     depth_range_m: tuple[float, float] = (0.5, 0.72)  # camera-frame pass-through (lab values)
     alpha_s_m: float = 0.01  # Algorithm 1 slice width
+    corridor_stride: int = 4  # every n-th camera point is enough for the corridor check
     height_tolerance_m: float = 0.015
     base_height_m: float = 0.0
     max_tilt_deg: float = 10.0
@@ -65,6 +70,7 @@ class SwitchDecision:
     S: bool
     foot_pose: FootPose | None
     planes: tuple[Plane, ...]
+    corridor: CorridorCheck | None
     target_plane: int | None  # index into `planes`
     plane_height_m: float | None  # target plane centroid z in the base frame
     plane_tilt_deg: float | None
@@ -82,6 +88,7 @@ class SwitchDecision:
             "height_ok": self.height_ok,
             "S": self.S,
             "foot_pose": None if self.foot_pose is None else self.foot_pose.to_dict(),
+            "path_clear": None if self.corridor is None else self.corridor.clear,
             "target_plane": self.target_plane,
             "plane_height_m": self.plane_height_m,
             "plane_tilt_deg": self.plane_tilt_deg,
@@ -95,8 +102,8 @@ class SwitchDecision:
 
 def _refused(reason: str, n_in: int = 0, planes: tuple[Plane, ...] = (), **kw) -> SwitchDecision:
     values = dict(plane_available=False, area_available=False, height_ok=False, S=False,
-                  foot_pose=None, planes=planes, target_plane=None, plane_height_m=None,
-                  plane_tilt_deg=None, n_points_in=n_in, n_points_used=0,
+                  foot_pose=None, planes=planes, corridor=None, target_plane=None,
+                  plane_height_m=None, plane_tilt_deg=None, n_points_in=n_in, n_points_used=0,
                   boundary_points=np.empty((0, 3)), reason=reason)
     values.update(kw)
     return SwitchDecision(**values)
@@ -106,8 +113,13 @@ def switching_decision(
     cloud_robot_frame: PointCloud | np.ndarray,
     foot: tuple[float, float] = FOOT_W_L_M,
     config: SwitchConfig | None = None,
+    surroundings: np.ndarray | None = None,
 ) -> SwitchDecision:
-    """S for a robot-frame cloud (or an (N, 3) array in that frame); never raises on bad data."""
+    """S for a robot-frame cloud (or an (N, 3) array in that frame); never raises on bad data.
+
+    `surroundings` (M, 3), robot frame: everything the camera saw, for the corridor check
+    (default: the cloud itself).
+    """
     cfg = config or SwitchConfig()
     try:
         cloud = cloud_robot_frame
@@ -115,7 +127,9 @@ def switching_decision(
             cloud = PointCloud.from_array(cloud, "robot")
         if cloud.frame != "robot":
             return _refused(f"cloud is in the {cloud.frame} frame, not the robot frame", len(cloud))
-        return _decide(cloud, foot, cfg)
+        around = cloud.points if surroundings is None else PointCloud.from_array(
+            surroundings, "robot").points
+        return _decide(cloud, foot, cfg, around)
     except AraError as exc:
         return _refused(f"bad input: {exc}")
 
@@ -130,13 +144,15 @@ def decide_from_camera(
     cfg = config or SwitchConfig()
     try:
         cloud = PointCloud.from_array(points_camera, "camera")
-        cloud = pass_through(cloud, 2, *cfg.depth_range_m)
-        return switching_decision(to_robot(cloud, camera_to_base), foot, cfg)
+        near = to_robot(pass_through(cloud, 2, *cfg.depth_range_m), camera_to_base)
+        around = to_robot(PointCloud(cloud.points[:: cfg.corridor_stride]), camera_to_base)
+        return switching_decision(near, foot, cfg, around.points)
     except AraError as exc:
         return _refused(f"bad input: {exc}")
 
 
-def _decide(cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig) -> SwitchDecision:
+def _decide(cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig,
+            around: np.ndarray) -> SwitchDecision:
     n_in = len(cloud)
     if n_in < 3:
         return _refused(f"cloud has {n_in} points (a plane needs 3)", n_in)
@@ -158,14 +174,22 @@ def _decide(cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig) -> 
     pose = None
     if area.placement is not None:
         pose = _pose(area.placement.centre_xy, area.placement.yaw_rad, plane)
-    S = bool(area.available and height_ok)
+    corridor = None
+    if pose is not None and height_ok:
+        corridor = corridor_clear(around, pose.position[:2], foot[0], cfg.base_height_m,
+                                  cfg.height_tolerance_m)
+    path_ok = corridor is not None and corridor.clear
+    S = bool(area.available and height_ok and path_ok)
     reasons = [] if S else [
-        msg for bad, msg in ((not area.available, "no room for the foot on the plane"),
-                             (not height_ok, f"plane at z = {height:+.3f} m, tilt {tilt:.1f} deg"))
-        if bad
+        msg for bad, msg in (
+            (not area.available, "no room for the foot on the plane"),
+            (not height_ok, f"plane at z = {height:+.3f} m, tilt {tilt:.1f} deg"),
+            (corridor is not None and not corridor.clear,
+             "no continuous surface to the plane (gap or step in the way)"),
+        ) if bad
     ]
-    return SwitchDecision(True, area.available, height_ok, S, pose, planes, 0, height, tilt, n_in,
-                          len(down), b_s, outline, area, "; ".join(reasons))
+    return SwitchDecision(True, area.available, height_ok, S, pose, planes, corridor, 0, height,
+                          tilt, n_in, len(down), b_s, outline, area, "; ".join(reasons))
 
 
 def _pose(centre_xy: np.ndarray, yaw: float, plane: Plane) -> FootPose:

@@ -1,0 +1,55 @@
+"""Drivability of the way to a foot pose: is the surface continuous from the robot to it?
+
+Not in the thesis. Eq. 3.1 switches to mobile mode whenever the plane ahead has room and lies at
+base height; a plane at base height beyond a gap (two flanges with open space between them)
+passes that test, and the robot would drive into the gap. This check looks at the corridor one
+foot wide from the base origin to the foot pose: the visible points in it must lie on the base
+plane (within a height tolerance) with no stretch along it longer than `max_gap_m` left empty.
+The stretch nearest the robot that the camera cannot see is trusted, as in the thesis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CorridorCheck:
+    """Result of `corridor_clear`; lengths in metres along the corridor."""
+
+    clear: bool
+    n_points: int
+    off_plane_fraction: float
+    largest_gap_m: float
+    seen_from_m: float  # distance of the nearest visible point in the corridor
+
+
+def corridor_clear(
+    points_robot: np.ndarray,
+    target_xy: np.ndarray,
+    width_m: float,
+    base_height_m: float = 0.0,
+    height_tolerance_m: float = 0.015,
+    max_gap_m: float = 0.05,
+    max_off_plane: float = 0.02,
+) -> CorridorCheck:
+    """Whether the corridor of `width_m` from (0, 0) to `target_xy` (2,) is continuous steel."""
+    target = np.asarray(target_xy, dtype=np.float64).reshape(2)
+    length = float(np.linalg.norm(target))
+    if length < 1e-6:
+        return CorridorCheck(True, 0, 0.0, 0.0, 0.0)
+    d = target / length
+    n = np.array([-d[1], d[0]])
+    pts = np.asarray(points_robot, dtype=np.float64)
+    s = pts[:, :2] @ d
+    inside = (s > 0) & (s <= length) & (np.abs(pts[:, :2] @ n) <= width_m / 2)
+    if not inside.any():
+        return CorridorCheck(False, 0, 0.0, length, length)
+    s_in = np.sort(s[inside])
+    off = float(np.mean(np.abs(pts[inside, 2] - base_height_m) > height_tolerance_m))
+    gaps = np.diff(np.concatenate([s_in, [length]]))
+    largest = float(gaps.max()) if gaps.size else 0.0
+    clear = off <= max_off_plane and largest <= max_gap_m
+    return CorridorCheck(clear, int(inside.sum()), off, largest, float(s_in[0]))

@@ -137,6 +137,7 @@ class FrameDecoder:
         self.accepted = 0
         self.lost = 0
         self._buf = bytearray()
+        self._overflow = False
         self._last_seq: dict[int, int] = {}
         self._max_encoded = MAX_FRAME + MAX_FRAME // 254 + 1
 
@@ -147,22 +148,28 @@ class FrameDecoder:
     def resync(self) -> None:
         self._last_seq.clear()
         self._buf.clear()
+        self._overflow = False
 
     def feed(self, data: bytes) -> list[Frame]:
+        """Push received bytes; return the frames they completed (bad ones are only counted)."""
         frames = []
-        for chunk_end in _split_keep(data):
-            self._buf += chunk_end[0]
-            if not chunk_end[1]:
-                if len(self._buf) > self._max_encoded:
+        parts = bytes(data).split(DELIMITER)
+        for i, part in enumerate(parts):
+            if not self._overflow:
+                self._buf += part
+                if len(self._buf) > self._max_encoded:  # drop everything up to the next zero
                     self.rejected[Reject.OVERFLOW] += 1
+                    self._overflow = True
                     self._buf.clear()
-                continue
-            encoded = bytes(self._buf)
-            self._buf.clear()
-            if encoded:
-                frame = self._decode(encoded)
+            if i == len(parts) - 1:
+                break  # no delimiter after the last piece: keep it for the next feed
+            if self._overflow:
+                self._overflow = False
+            elif self._buf:
+                frame = self._decode(bytes(self._buf))
                 if frame is not None:
                     frames.append(frame)
+            self._buf.clear()
         return frames
 
     def _decode(self, encoded: bytes) -> Frame | None:
@@ -197,9 +204,3 @@ class FrameDecoder:
         self._last_seq[msg_type] = seq
         self.accepted += 1
         return Frame(msg_type, seq, bytes(body))
-
-
-def _split_keep(data: bytes) -> list[tuple[bytes, bool]]:
-    """Split at delimiters: [(piece, ended_by_delimiter), ...]."""
-    parts = bytes(data).split(DELIMITER)
-    return [(p, True) for p in parts[:-1]] + [(parts[-1], False)]

@@ -1,38 +1,81 @@
 """Rerun recordings of a run (`--record F.rrd`), on a `sim_time` timeline.
 
-Logged once (static): the scene's geoms and each robot body's visual geoms in the body frame.
+Logged once (static): the scene's geoms and each robot body's visual geoms (`record_scene`).
 Per control tick, buffered and sent as columns at the end (cheap): each robot body's transform,
-magnet gaps, forces and modes, joint angles. Per camera frame: the depth image with its pinhole.
-Events (safety, state changes) go to a text log. The file is written to a temporary name beside
-the target and renamed only when the run finishes, so an interrupted run leaves no half file.
-The rerun-sdk version is stored in the recording's properties.
+magnet gaps, forces and modes, joint angles (`plots/...`). Heavy layers only on camera frames, at
+most `frame_rate_hz` of them: the depth image with its pinhole; and whenever the robot software
+hands over a result: the perception cloud, planes (inliers coloured), Algorithm 1's boundary
+points, candidate and chosen foot rectangles, the switching inputs S_pa, S_am, S_hc and S
+(`world/perception/...`, `plots/switching/...`), and the navigation layers: segmentation clusters
+coloured by label, the structure graph with node labels, the route in walking order and RRT
+paths (`world/navigation/...`). Safety events and state transitions go to text logs
+(`events/safety`, `events/state`). A default blueprint shows a 3D view, the depth view and the
+time series. The file is written to a temporary name beside the target and renamed only when the
+run finishes, so an interrupted run leaves no half file. The rerun-sdk version is stored in the
+recording's properties. Time spent inside the recorder is summed in `elapsed_s` [s].
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import tempfile
+import time
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import rerun as rr
+import rerun.blueprint as rrb
 
-from ara_sim import OutputError
 from ara_sim.outputs import check_writable
+from ara_sim.record_layers import LayerLogger
+from ara_sim.record_scene import body_path, log_static_geometry, quat_xyzw
 from controllers.hardware import FEET, Command, DepthFrame, MagnetMode, Observation
 
+CAMERA = "world/robot/front_foot/camera"
 _MODE_VALUE = {MagnetMode.RELEASED: 0.0, MagnetMode.UNTOUCHED: 1.0, MagnetMode.TOUCHED: 2.0}
 
 
-def _quat_xyzw(wxyz: np.ndarray) -> np.ndarray:
-    return np.asarray(wxyz)[..., [1, 2, 3, 0]]
+def default_blueprint() -> rrb.Blueprint:
+    """3D view of the world beside the depth view, the time series and the event log."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(name="3D", origin="world"),
+            rrb.Vertical(
+                rrb.Spatial2DView(name="depth", origin=CAMERA),
+                rrb.TimeSeriesView(name="time series", origin="plots"),
+                rrb.TextLogView(name="events", origin="events"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
 
 
-class Recorder:
-    """Writes one run to an .rrd file."""
+def _timed(method):
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return method(self, *args, **kwargs)
+        finally:
+            self.elapsed_s += time.perf_counter() - start
 
-    def __init__(self, path: str | os.PathLike, twin, name: str = "ara-sim", seed: int = 0):
+    return wrapper
+
+
+class Recorder(LayerLogger):
+    """Writes one run to an .rrd file.
+
+    frame_rate_hz: at most this many depth frames per second of sim time are logged (the size
+    budget: a 640 x 480 frame is about 130 kB compressed, so 60 s at 2 Hz is about 16 MB).
+    """
+
+    def __init__(self, path: str | os.PathLike, twin, name: str = "ara-sim", seed: int = 0,
+                 frame_rate_hz: float = 2.0):
+        self.elapsed_s = 0.0
+        start = time.perf_counter()
         self.path = check_writable(path)
         fd, tmp = tempfile.mkstemp(
             prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent
@@ -40,8 +83,10 @@ class Recorder:
         os.close(fd)
         self.tmp = Path(tmp)
         self.twin = twin
+        self.frame_period_s = 1.0 / frame_rate_hz if frame_rate_hz > 0 else 0.0
+        self._last_frame_s = -np.inf
         self.rec = rr.RecordingStream("ara-sim", recording_id=f"{name}-{seed}")
-        self.rec.save(str(self.tmp))
+        self.rec.save(str(self.tmp), default_blueprint=default_blueprint())
         self.rec.send_recording_name(f"{name} seed {seed}")
         self.rec.send_property(
             "ara_sim",
@@ -54,98 +99,12 @@ class Recorder:
         self.times: list[float] = []
         self.poses: list[np.ndarray] = []  # (nbodies, 7): xyz + wxyz
         self.series: dict[str, list[float]] = {}
-        self._log_static()
-
-    # --------------------------------------------------------------- static geometry
-    def _log_static(self) -> None:
-        m, rec = self.twin.model, self.rec
-        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        for g in range(m.ngeom):
-            body = m.geom_bodyid[g]
-            if body != 0 and m.geom_group[g] != 2:
-                continue  # robot: visual geoms only
-            parent = "world/scene" if body == 0 else f"world/robot/{self._body_path(body)}"
-            self._log_geom(f"{parent}/{m.geom(g).name.replace('/', '_')}", g)
-
-    def _body_path(self, body: int) -> str:
-        return self.twin.model.body(body).name.replace("ara/", "") or "base"
-
-    def _log_geom(self, path: str, g: int) -> None:
-        m, rec = self.twin.model, self.rec
-        size, pos = m.geom_size[g], m.geom_pos[g]
-        quat = _quat_xyzw(m.geom_quat[g])
-        color = (np.asarray(m.geom_rgba[g]) * 255).astype(np.uint8)
-        t = m.geom_type[g]
-        if t == mujoco.mjtGeom.mjGEOM_BOX:
-            rec.log(
-                path,
-                rr.Boxes3D(
-                    half_sizes=[size],
-                    centers=[pos],
-                    quaternions=[quat],
-                    colors=[color],
-                    fill_mode="solid",
-                ),
-                static=True,
-            )
-        elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
-            # rerun capsules run along +z from the origin; MuJoCo's are centred
-            zaxis = np.zeros(9)
-            mujoco.mju_quat2Mat(zaxis, m.geom_quat[g])
-            base = pos - zaxis.reshape(3, 3)[:, 2] * size[1]
-            rec.log(
-                path,
-                rr.Capsules3D(
-                    lengths=[2 * size[1]],
-                    radii=[size[0]],
-                    translations=[base],
-                    quaternions=[quat],
-                    colors=[color],
-                ),
-                static=True,
-            )
-        elif t == mujoco.mjtGeom.mjGEOM_CYLINDER:
-            rec.log(
-                path,
-                rr.Cylinders3D(
-                    lengths=[2 * size[1]],
-                    radii=[size[0]],
-                    centers=[pos],
-                    quaternions=[quat],
-                    colors=[color],
-                ),
-                static=True,
-            )
-        elif t == mujoco.mjtGeom.mjGEOM_PLANE:
-            half = size[:2] if size[0] > 0 else (5.0, 5.0)
-            rec.log(
-                path,
-                rr.Boxes3D(
-                    half_sizes=[[half[0], half[1], 0.0005]],
-                    centers=[pos],
-                    colors=[color],
-                    fill_mode="solid",
-                ),
-                static=True,
-            )
-        elif t == mujoco.mjtGeom.mjGEOM_MESH:
-            mesh = m.geom_dataid[g]
-            v0, nv = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
-            f0, nf = m.mesh_faceadr[mesh], m.mesh_facenum[mesh]
-            rot = np.zeros(9)
-            mujoco.mju_quat2Mat(rot, m.geom_quat[g])
-            verts = m.mesh_vert[v0 : v0 + nv] @ rot.reshape(3, 3).T + pos
-            rec.log(
-                path,
-                rr.Mesh3D(
-                    vertex_positions=verts,
-                    triangle_indices=m.mesh_face[f0 : f0 + nf],
-                    albedo_factor=color,
-                ),
-                static=True,
-            )
+        log_static_geometry(self.rec, m)
+        super().__init__(self.rec, twin)
+        self.elapsed_s += time.perf_counter() - start
 
     # --------------------------------------------------------------- per tick
+    @_timed
     def log_tick(self, obs: Observation, command: Command) -> None:
         d = self.twin.data
         self.times.append(float(d.time))
@@ -161,19 +120,25 @@ class Recorder:
     def _series(self, name: str, value: float) -> None:
         self.series.setdefault(name, []).append(float(value) if np.isfinite(value) else np.nan)
 
-    def log_frame(self, frame: DepthFrame) -> None:
+    @_timed
+    def log_frame(self, frame: DepthFrame) -> bool:
+        """Log a depth frame with its pinhole, unless one was logged less than a frame period
+        ago (or it has no image); returns whether it was logged."""
+        if frame.depth_m is None or frame.stamp_s - self._last_frame_s < self.frame_period_s - 1e-9:
+            return False
+        self._last_frame_s = frame.stamp_s
         rec = self.rec
         rec.set_time("sim_time", duration=frame.stamp_s)
         fx, fy, cx, cy = frame.intrinsics
         h, w = frame.depth_m.shape
         rec.log(
-            "world/robot/front_foot/camera",
+            CAMERA,
             rr.Transform3D(
                 translation=frame.camera_to_base[:3, 3], mat3x3=frame.camera_to_base[:3, :3]
             ),
         )
         rec.log(
-            "world/robot/front_foot/camera",
+            CAMERA,
             rr.Pinhole(
                 focal_length=[fx, fy],
                 principal_point=[cx, cy],
@@ -183,13 +148,29 @@ class Recorder:
             ),
         )
         depth_mm = np.round(frame.depth_m * 1000.0).astype(np.uint16)
-        rec.log("world/robot/front_foot/camera", rr.DepthImage(depth_mm, meter=1000.0))
+        rec.log(CAMERA, rr.DepthImage(depth_mm, meter=1000.0))
+        return True
 
-    def log_event(self, time_s: float, text: str, level: str = "INFO") -> None:
+    @_timed
+    def log_event(self, time_s: float, text: str, level: str = "INFO",
+                  entity: str = "events") -> None:
         self.rec.set_time("sim_time", duration=time_s)
-        self.rec.log("events", rr.TextLog(text, level=level))
+        self.rec.log(entity, rr.TextLog(text, level=level))
+
+    def log_safety(self, events) -> None:
+        """Safety events (each with `time_s`, `kind`, `detail`) as warnings in `events/safety`."""
+        for event in events:
+            detail = f": {event.detail}" if event.detail else ""
+            self.log_event(event.time_s, f"{event.kind}{detail}", "WARN", "events/safety")
+
+    def log_transition(self, time_s: float, old, new, detail: str = "") -> None:
+        """A state-machine transition `old -> new` (enums or strings) in `events/state`."""
+        names = [getattr(s, "name", s) for s in (old, new)]
+        text = f"{names[0]} -> {names[1]}" + (f": {detail}" if detail else "")
+        self.log_event(time_s, text, "INFO", "events/state")
 
     # --------------------------------------------------------------- finish
+    @_timed
     def close(self) -> Path:
         """Send the buffered columns, flush and move the file into place."""
         rec = self.rec
@@ -198,10 +179,10 @@ class Recorder:
             poses = np.asarray(self.poses)
             for i, body in enumerate(self.bodies):
                 rec.send_columns(
-                    f"world/robot/{self._body_path(body)}",
+                    f"world/robot/{body_path(self.twin.model, body)}",
                     indexes=[times],
                     columns=rr.Transform3D.columns(
-                        translation=poses[:, i, :3], quaternion=_quat_xyzw(poses[:, i, 3:])
+                        translation=poses[:, i, :3], quaternion=quat_xyzw(poses[:, i, 3:])
                     ),
                 )
             for name, values in self.series.items():
@@ -210,6 +191,7 @@ class Recorder:
                     indexes=[times],
                     columns=rr.Scalars.columns(scalars=np.asarray(values)),
                 )
+        self._send_sparse_series()
         rec.flush()
         rec.disconnect()
         umask = os.umask(0)

@@ -97,15 +97,17 @@ def thesis_longer_fraction(graphs: int, seed: int = 0) -> dict:
 
 
 def run(quick: bool) -> dict:
-    reps = 1 if quick else 5
+    reps = 3 if quick else 7
     sizes = []
     for target in SIZES:
         rows = truss(target, seed=target)
         start, end = rows[0][0], rows[-1][1]
         ours = [_timed(rows, start, end, "exact") for _ in range(reps)]
         ours_ms = statistics.median(t for t, _ in ours)
-        peer = _peer(rows, start, end, PEER_TIMEOUT_S if not quick or target <= 1_000 else 5.0)
+        timeout = PEER_TIMEOUT_S if not quick or target <= 1_000 else 5.0
+        peer = _peer(rows, start, end, timeout)
         entry = {"members": len(rows), "nodes": edge_list(rows).num_nodes, "ours_ms": ours_ms,
+                 "peer_timeout_s": timeout,
                  "ours_length": ours[0][1], "peer_ms": peer[0] if peer else None,
                  "peer_length": peer[1] if peer else None,
                  "speed_ratio": peer[0] / ours_ms if peer else None,
@@ -121,7 +123,7 @@ def run(quick: bool) -> dict:
         "peer_ms": largest["peer_ms"],
         "peer_length": largest["peer_length"],
         "peer": "networkx min_weight_matching on the metric closure (postman_problems style)",
-        "peer_timeout_s": PEER_TIMEOUT_S,
+        "peer_timeout_s": largest["peer_timeout_s"],
         "speed_ratio": finished[-1]["speed_ratio"] if finished else None,
         "speed_ratio_members": finished[-1]["members"] if finished else None,
         "target_ms": 200.0,

@@ -9,8 +9,8 @@ by default); the wheel PI loop is MuJoCo's `intvelocity` actuator (kp on the int
 set-point error is the PI's integral term, kv its proportional term), fed a set-point ramped
 at the firmware's 40 rad/s^2 slew limit.
 
-Watchdog: when no valid host frame has arrived for `watchdog_s` (50 ms) the firmware brakes the
-wheels (set-point zero, integrator reset to the present angle) and keeps both arrays in the
+Watchdog: when no valid host frame has arrived for `watchdog_s` (40 ms) the firmware brakes the
+wheels (set-points ramped to zero at 150 rad/s^2) and keeps both arrays in the
 mode they are in: link loss never releases a foot. Faults on the wire (`WireFaults`) are
 applied to whole frames at this end, seeded, so a faulty run is as reproducible as a clean one.
 """
@@ -61,10 +61,11 @@ class WireFaults:
 @dataclass(frozen=True)
 class FirmwareConfig:
     baud: int = 1_000_000
-    watchdog_s: float = 0.05
+    watchdog_s: float = 0.04  # two missed COMMANDs
     gap_kp_per_s: float = 40.0
     gap_ki_per_s2: float = 10.0
     stopped_rad_s: float = 0.05  # wheel speed counted as stopped
+    brake_rad_s2: float = 200.0  # watchdog stop: set-point ramp (the driving slew is 40)
     rx_wait_s: float = 0.05  # wall time to wait for the host's frame of a period
 
 
@@ -107,6 +108,8 @@ class FirmwareTwin:
         self.dropped_in = 0
         self._tx_seq = 0
         self._stop_pending = False
+        self._trip_speed = np.zeros(len(WHEELS))
+        self._stopped = np.zeros(len(WHEELS), bool)
         self._gap_int = np.zeros(2)
         self._master: int | None = None
         self._slave: int | None = None
@@ -250,19 +253,23 @@ class FirmwareTwin:
         ll = tw.low_level
         dt = m.opt.timestep
         since = tw.time_s - self.last_rx_s
+        speed = d.qvel[self._wheel_vadr]
         if not self.tripped and since > cfg.watchdog_s:
             self.tripped = True
             self._stop_pending = True
+            self._trip_speed = speed.copy()
+            self._stopped = np.zeros(len(speed), bool)
             self.wheel_target[:] = 0.0
-            d.ctrl[tw.wheel_act] = 0.0
-            d.act[self._wheel_actadr] = d.qpos[self._wheel_qadr]  # brake: hold the angle
-        if self._stop_pending and np.all(np.abs(d.qvel[self._wheel_vadr]) < cfg.stopped_rad_s):
-            self.watchdog_stops_ms.append(since * 1000.0)
-            self._stop_pending = False
-        if not self.tripped:
-            wheels = d.ctrl[tw.wheel_act]
-            max_dw = ll.wheel_accel_rad_s2 * dt
-            d.ctrl[tw.wheel_act] = wheels + np.clip(self.wheel_target - wheels, -max_dw, max_dw)
+        if self._stop_pending:
+            # a wheel has stopped once it is below the threshold or has passed through zero
+            self._stopped |= (np.abs(speed) < cfg.stopped_rad_s) | (speed * self._trip_speed < 0)
+            if self._stopped.all():
+                self.watchdog_stops_ms.append(since * 1000.0)
+                self._stop_pending = False
+        wheels = d.ctrl[tw.wheel_act]
+        accel = cfg.brake_rad_s2 if self.tripped else ll.wheel_accel_rad_s2
+        max_dw = accel * dt
+        d.ctrl[tw.wheel_act] = wheels + np.clip(self.wheel_target - wheels, -max_dw, max_dw)
         for k in range(2):
             self._lift_step(k, dt)
         tw.modes = list(self.modes)
@@ -309,7 +316,6 @@ class FirmwareTwin:
         joints = [m.joint(f"{p}{w}_wheel").id for w in WHEELS]
         self._wheel_qadr = np.array([m.jnt_qposadr[j] for j in joints])
         self._wheel_vadr = np.array([m.jnt_dofadr[j] for j in joints])
-        self._wheel_actadr = np.array([m.actuator_actadr[a] for a in self.twin.wheel_act])
 
     def telemetry(self, noise: bool) -> Telemetry:
         tw, a = self.twin, self._adr

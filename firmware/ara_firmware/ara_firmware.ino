@@ -14,7 +14,7 @@
 namespace {
 
 const uint32_t kBaud = 1000000;
-const uint32_t kWatchdogMs = 50;
+const uint32_t kWatchdogMs = 40;  // two missed COMMANDs
 const uint32_t kTelemetryMs = 20;
 const float kDt = 0.001f;                // control loop period [s]
 const float kGapKp = 40.0f, kGapKi = 10.0f;

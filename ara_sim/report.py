@@ -1,0 +1,175 @@
+"""`ara-sim report DIR -o OUT`: a Markdown summary and PNG plots of batch results.
+
+DIR is a batch `--out` directory (it holds `trials.jsonl`) or a directory whose subdirectories
+are (searched recursively); trials are grouped by scenario. The summary is recomputed from the
+trial lines themselves (`batch.summarize`), so an unfinished batch is reported as far as it got.
+OUT (a directory) receives `report.md` and the plots: success rate with Wilson 95 % intervals
+per scenario, failure reasons, and, when the trial results carry them, jump durations [s] and
+perception and IK timings [ms]. Every file is written whole or not at all.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ara_sim import ConfigError, OutputError
+from ara_sim.batch import TRIALS_FILE, BatchConfig, summarize
+from ara_sim.outputs import atomic_path, write_text_atomic
+
+JUMP_DURATION = re.compile(r"jump.*(duration|time)[^.]*_s$")
+TIMING = {"perception": re.compile(r"(perception|perceive|switching)[^.]*_ms"),
+          "IK": re.compile(r"(^|[._])ik(_[^.]*)?_ms")}
+
+
+def load_trials(directory: str | Path) -> dict[str, list[dict]]:
+    """Every trial under `directory`, by scenario; raises ConfigError when there is none."""
+    root = Path(directory)
+    if not root.is_dir():
+        raise ConfigError(f"{root} is not a directory of batch results")
+    by_scenario: dict[str, dict[tuple, dict]] = defaultdict(dict)
+    files = sorted(root.rglob(TRIALS_FILE))
+    for path in files:
+        for line in path.read_text().splitlines():
+            try:
+                trial = json.loads(line)
+            except ValueError:
+                continue  # a line cut short by an interruption
+            if isinstance(trial, dict) and "index" in trial and "seed" in trial:
+                key = (str(path.parent), trial["index"])
+                by_scenario[str(trial.get("scenario", path.parent.name))].setdefault(key, trial)
+    if not by_scenario:
+        where = f"{len(files)} {TRIALS_FILE} file(s) without trials" if files else \
+            f"no {TRIALS_FILE}"
+        raise ConfigError(f"{root} holds no batch results ({where}; make some with "
+                          "'ara-sim batch SCENARIO --trials N --out DIR')")
+    return {name: list(trials.values()) for name, trials in sorted(by_scenario.items())}
+
+
+def collect(trial: dict, pattern: re.Pattern, prefix: str = "") -> list[float]:
+    """Every number (or list of numbers) whose key path (`jumps.duration_s`, `ik_ms`, ...)
+    matches `pattern`, at any depth of dicts and lists of dicts."""
+    found: list[float] = []
+    for key, value in trial.items():
+        path = f"{prefix}{key}"
+        if isinstance(value, dict):
+            found += collect(value, pattern, f"{path}.")
+        elif isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+            found += [x for v in value for x in collect(v, pattern, f"{path}.")]
+        elif pattern.search(path):
+            values = value if isinstance(value, list) else [value]
+            found += [float(v) for v in values
+                      if isinstance(v, int | float) and not isinstance(v, bool)]
+    return found
+
+
+def _save(fig: Figure, path: Path) -> None:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(buf.getvalue())
+
+
+def _success_plot(summaries: dict[str, dict], path: Path) -> None:
+    names = list(summaries)
+    rate = np.array([summaries[n]["success_rate"] for n in names])
+    low = np.array([summaries[n]["wilson_low"] for n in names])
+    high = np.array([summaries[n]["wilson_high"] for n in names])
+    fig = Figure(figsize=(max(4.0, 1.2 * len(names) + 2), 3.5))
+    ax = fig.subplots()
+    x = np.arange(len(names))
+    ax.errorbar(x, rate, yerr=[rate - low, high - rate], fmt="o", capsize=6)
+    ax.set_xticks(x, [f"{n}\n(n={summaries[n]['trials']})" for n in names])
+    ax.set_ylim(min(0.0, float(low.min()) - 0.05), 1.02)
+    ax.set_ylabel("success rate")
+    ax.set_title("Success rate with Wilson 95 % intervals")
+    ax.grid(axis="y", alpha=0.3)
+    _save(fig, path)
+
+
+def _reasons_plot(reasons: Counter, path: Path) -> None:
+    top = reasons.most_common(15)[::-1]
+    fig = Figure(figsize=(7.0, 0.4 * len(top) + 1.5))
+    ax = fig.subplots()
+    ax.barh(range(len(top)), [c for _, c in top])
+    ax.set_yticks(range(len(top)), [r if len(r) < 60 else r[:57] + "..." for r, _ in top])
+    ax.set_xlabel("failed trials")
+    ax.set_title("Failure reasons")
+    _save(fig, path)
+
+
+def _distribution_plot(series: dict[str, list[float]], unit: str, title: str,
+                       path: Path) -> None:
+    fig = Figure(figsize=(max(4.0, 1.3 * len(series) + 2), 3.5))
+    ax = fig.subplots()
+    ax.boxplot(list(series.values()), showfliers=True)
+    ax.set_xticks(range(1, len(series) + 1), list(series))
+    ax.set_ylabel(unit)
+    ax.set_title(title)
+    ax.grid(axis="y", alpha=0.3)
+    _save(fig, path)
+
+
+def _stats_rows(series: dict[str, list[float]], unit: str) -> list[str]:
+    rows = [f"| series | n | median [{unit}] | p95 [{unit}] | max [{unit}] |",
+            "| --- | ---: | ---: | ---: | ---: |"]
+    for name, v in series.items():
+        rows.append(f"| {name} | {len(v)} | {np.median(v):.3g} | {np.percentile(v, 95):.3g} "
+                    f"| {np.max(v):.3g} |")
+    return rows
+
+
+def build_report(directory: str | Path, out: str | Path) -> tuple[Path, list[str]]:
+    """Write OUT/report.md and its PNGs; returns the Markdown file's path and the plots' names."""
+    trials = load_trials(directory)
+    out_dir = Path(out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputError(f"-o {out_dir} exists and is not a directory")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create -o {out_dir}: {exc.strerror}") from exc
+    summaries = {name: summarize(BatchConfig(name, len(t)), t) for name, t in trials.items()}
+    lines = [f"# Batch report: {Path(directory)}", "",
+             "| scenario | trials | successes | success rate | Wilson 95 % | falls | refused "
+             "| safety violations |",
+             "| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: |"]
+    for name, s in summaries.items():
+        lines.append(f"| {name} | {s['trials']} | {s['successes']} | {s['success_rate']:.1%} "
+                     f"| [{s['wilson_low']:.1%}, {s['wilson_high']:.1%}] | {s['falls']} "
+                     f"| {s['refused']} | {s.get('safety_violations', 0)} |")
+    _success_plot(summaries, out_dir / "success_rate.png")
+    lines += ["", "![success rate](success_rate.png)", "", "## Failures", ""]
+    reasons = Counter({f"{n}: {r}": c for n, s in summaries.items()
+                       for r, c in s["failure_reasons"].items()})
+    if reasons:
+        _reasons_plot(reasons, out_dir / "failure_reasons.png")
+        lines += ["| scenario: reason | trials |", "| --- | ---: |"]
+        lines += [f"| {r} | {c} |" for r, c in reasons.most_common()]
+        lines += ["", "![failure reasons](failure_reasons.png)", ""]
+        for name, s in summaries.items():
+            if s["failed_seeds"]:
+                seeds = ", ".join(str(x) for x in s["failed_seeds"][:50])
+                lines.append(f"- {name} failed seeds: {seeds}")
+    else:
+        lines.append("No trial failed.")
+    jumps = {n: v for n, t in trials.items() if (v := [x for tr in t
+                                                       for x in collect(tr, JUMP_DURATION)])}
+    if jumps:
+        _distribution_plot(jumps, "s", "Jump durations", out_dir / "jump_durations.png")
+        lines += ["", "## Jump durations", "", *_stats_rows(jumps, "s"), "",
+                  "![jump durations](jump_durations.png)"]
+    timings = {f"{n} {kind}": v for kind, pattern in TIMING.items() for n, t in trials.items()
+               if (v := [x for tr in t for x in collect(tr, pattern)])}
+    if timings:
+        _distribution_plot(timings, "ms", "Perception and IK timings", out_dir / "timings.png")
+        lines += ["", "## Perception and IK timings", "", *_stats_rows(timings, "ms"), "",
+                  "![timings](timings.png)"]
+    plots = re.findall(r"\]\(([^)]+\.png)\)", "\n".join(lines))
+    return write_text_atomic(out_dir / "report.md", "\n".join(lines) + "\n"), plots

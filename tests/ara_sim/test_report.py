@@ -1,0 +1,100 @@
+"""Reports: numbers in the Markdown against an independent count, plots written, bad input."""
+
+import json
+import re
+
+import matplotlib.image
+import numpy as np
+import pytest
+from scipy.stats import binomtest
+
+from ara_sim import ConfigError
+from ara_sim.batch import run_trial
+from ara_sim.cli import main
+from ara_sim.report import build_report
+
+
+def _write_trials(directory, trials):
+    directory.mkdir(parents=True)
+    (directory / "trials.jsonl").write_text("".join(json.dumps(t) + "\n" for t in trials))
+
+
+def _jump_trials(n, failures):
+    """`n` synthetic jump trials; `failures` of them fail, with two reasons in turn."""
+    rng = np.random.default_rng(3)
+    trials = []
+    for i in range(n):
+        ok = i >= failures
+        trials.append({
+            "index": i, "seed": 1000 + i, "scenario": "jump-random", "success": ok,
+            "falls": 0 if ok or i % 2 else 1, "refused": int(i % 5 == 0),
+            "failure_reason": None if ok else ("no contact" if i % 2 else "slipped"),
+            "jumps": [{"duration_s": float(d)} for d in rng.uniform(2.0, 4.0, 2)],
+            "timings": {"perception_ms": float(rng.uniform(50, 90)),
+                        "ik_ms_median": float(rng.uniform(0.2, 0.9))},
+        })
+    return trials
+
+
+def _table_row(markdown, scenario):
+    row = next(ln for ln in markdown.splitlines() if ln.startswith(f"| {scenario} |"))
+    return [c.strip() for c in row.strip("|").split("|")]
+
+
+def test_report_counts_and_plots(tmp_path):
+    jump = _jump_trials(40, failures=7)
+    _write_trials(tmp_path / "runs" / "jump", jump)
+    drive = [run_trial("drive-wall", i, 100 + i) for i in range(2)]  # real trial lines
+    _write_trials(tmp_path / "runs" / "nested" / "drive", drive)
+    (tmp_path / "runs" / "jump" / "trials.jsonl").open("a").write('{"index": 40, "se')
+    path, plots = build_report(tmp_path / "runs", tmp_path / "out")
+    md = path.read_text()
+
+    cells = _table_row(md, "jump-random")
+    assert cells[1:4] == ["40", "33", f"{33 / 40:.1%}"]  # the cut-short line is not a trial
+    ci = binomtest(33, 40).proportion_ci(method="wilson")
+    assert cells[4] == f"[{ci.low:.1%}, {ci.high:.1%}]"
+    assert cells[5] == str(sum(t["falls"] for t in jump))
+    assert cells[6] == str(sum(t["refused"] for t in jump))
+    assert _table_row(md, "drive-wall")[1:3] == ["2", str(sum(t["success"] for t in drive))]
+    assert "| jump-random: slipped | 4 |" in md and "| jump-random: no contact | 3 |" in md
+    assert re.search(r"jump-random failed seeds: 1000, 1001, 1002", md)
+
+    durations = [j["duration_s"] for t in jump for j in t["jumps"]]
+    row = next(ln for ln in md.splitlines() if ln.startswith("| jump-random | 80 |"))
+    assert f"{np.median(durations):.3g}" in row
+    assert "| jump-random perception | 40 |" in md and "| jump-random IK | 40 |" in md
+    assert set(plots) == {"success_rate.png", "failure_reasons.png", "jump_durations.png",
+                          "timings.png"}
+    for name in plots:
+        image = matplotlib.image.imread(tmp_path / "out" / name)
+        assert image.ndim == 3 and min(image.shape[:2]) > 100
+    assert not list((tmp_path / "out").glob(".*.part"))
+
+
+def test_report_of_results_without_failures_or_timings_has_only_what_exists(tmp_path):
+    trials = [t for t in _jump_trials(6, failures=0)]
+    for t in trials:
+        del t["jumps"], t["timings"]
+    _write_trials(tmp_path / "one", trials)
+    _, plots = build_report(tmp_path / "one", tmp_path / "out")
+    assert plots == ["success_rate.png"]
+    assert "No trial failed." in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_report_dir_without_results_is_one_line(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    _write_trials(tmp_path / "blank", [])
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    _write_trials(tmp_path / "good", _jump_trials(2, 0))
+    for args in (["report", str(tmp_path / "empty"), "-o", str(tmp_path / "o1")],
+                 ["report", str(tmp_path / "blank"), "-o", str(tmp_path / "o2")],
+                 ["report", str(tmp_path / "missing"), "-o", str(tmp_path / "o3")],
+                 ["report", str(tmp_path / "good"), "-o", str(afile)]):
+        code = main(args)
+        out, err = capsys.readouterr()
+        assert code != 0 and out == "", args
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    with pytest.raises(ConfigError, match="no batch results"):
+        build_report(tmp_path / "empty", tmp_path / "o4")

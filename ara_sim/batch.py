@@ -227,15 +227,38 @@ class TrialStore:
 
 
 # ------------------------------------------------------------------------- engines
-def _local(config: BatchConfig, todo: list[tuple[int, int]], workers: int) -> Iterator[dict]:
+def _warm_worker() -> None:
+    """Pool initializer: import the scenarios once per worker, before its first trial."""
+    from ara_sim.scenarios import all_scenarios
+
+    all_scenarios()
+
+
+def local_pool(workers: int) -> ProcessPoolExecutor:
+    """A process pool of `workers` fresh interpreters (forkserver on Linux: no inherited GL or
+    thread state), each with the scenarios imported."""
     ctx = get_context("forkserver" if sys.platform.startswith("linux") else "spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_warm_worker)
+
+
+def on_pool(pool: ProcessPoolExecutor, scenario: str,
+            todo: list[tuple[int, int]]) -> Iterator[dict]:
+    """Run trials (index, seed) on `pool`, yielding each result as it finishes."""
+    pending = {pool.submit(run_trial, scenario, i, s) for i, s in todo}
     try:
-        pending = {pool.submit(run_trial, config.scenario, i, s) for i, s in todo}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
                 yield future.result()
+    finally:
+        for future in pending:
+            future.cancel()
+
+
+def _local(config: BatchConfig, todo: list[tuple[int, int]], workers: int) -> Iterator[dict]:
+    pool = local_pool(workers)
+    try:
+        yield from on_pool(pool, config.scenario, todo)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 

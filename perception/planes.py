@@ -5,6 +5,9 @@ inliers and look again, up to `max_planes`. Departures from the thesis (which us
 SACSegmentation with a fixed iteration count and took any plane it returned):
 
 - the iteration count adapts to the best inlier ratio seen (confidence `confidence`), capped;
+- hypotheses are scored by MSAC's truncated quadratic cost rather than by inlier count, so a
+  plane tilted across two parallel faces a few millimetres apart (a bar top and the ground
+  beside it) loses to either face;
 - hypotheses are generated in batches and scored on a random subset first; only the best few
   are scored on the whole cloud (preemptive scoring, same plane, less work);
 - the winner is refit by least squares (SVD) on its inliers, twice;
@@ -28,7 +31,7 @@ from perception.errors import InputError
 class RansacConfig:
     """Parameters of `detect_planes`; distances in metres."""
 
-    distance_threshold_m: float = 0.008
+    distance_threshold_m: float = 0.006
     confidence: float = 0.995
     max_iterations: int = 1000
     batch: int = 64
@@ -118,7 +121,7 @@ def _best_plane(pts: np.ndarray, cfg: RansacConfig, rng: np.random.Generator) ->
     n = pts.shape[0]
     thr = cfg.distance_threshold_m
     subset = pts[rng.choice(n, size=min(cfg.score_subset, n), replace=False)]
-    best_normal, best_offset, best_count = None, 0.0, -1
+    best_normal, best_offset, best_count, best_cost = None, 0.0, -1, np.inf
     needed, done = cfg.max_iterations, 0
     while done < min(needed, cfg.max_iterations):
         k = min(cfg.batch, cfg.max_iterations - done)
@@ -132,11 +135,13 @@ def _best_plane(pts: np.ndarray, cfg: RansacConfig, rng: np.random.Generator) ->
             continue
         normals = normals[ok] / norms[ok, None]
         offsets = np.einsum("ij,ij->i", normals, a[ok])
-        sub_counts = (np.abs(subset @ normals.T - offsets) <= thr).sum(axis=0)
-        for j in np.argsort(sub_counts)[::-1][: cfg.finalists]:
-            count = int((np.abs(pts @ normals[j] - offsets[j]) <= thr).sum())
-            if count > best_count:
-                best_normal, best_offset, best_count = normals[j], float(offsets[j]), count
+        sub_cost = np.minimum((subset @ normals.T - offsets) ** 2, thr * thr).sum(axis=0)
+        for j in np.argsort(sub_cost)[: cfg.finalists]:
+            d2 = (pts @ normals[j] - offsets[j]) ** 2
+            cost = float(np.minimum(d2, thr * thr).sum())
+            if cost < best_cost:
+                best_normal, best_offset, best_cost = normals[j], float(offsets[j]), cost
+                best_count = int((d2 <= thr * thr).sum())
         w = best_count / n
         if w >= 1.0:
             break

@@ -8,8 +8,10 @@ Departures from the thesis:
 
 - S_pa (Eq. 3.2) is "RANSAC found a plane that passes the acceptance of `planes.py`", so a cloud
   of clutter gives S_pa False instead of whatever plane RANSAC happened to return;
-- the target plane is the largest plane; S_am uses the safe area check of `area.py` on the
-  outline of `boundary.py` (Algorithm 1's points are still computed and reported);
+- the target plane is the largest level plane at base height if there is one (the surface the
+  robot is on, continuing ahead; the ground beside a bar can be larger in view), else the
+  largest plane; S_am uses the safe area check of `area.py` on the outline of `boundary.py`
+  (Algorithm 1's points are still computed and reported);
 - S_hc (Eq. 3.4) compares heights within `height_tolerance_m` instead of exact equality, and
   also requires the plane to be within `max_tilt_deg` of level (a wall at base height is not a
   surface to drive onto);
@@ -160,9 +162,10 @@ def _decide(cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig,
     planes = tuple(detect_planes(down.points, cfg.ransac, seed=cfg.seed, up=np.array([0, 0, 1.0])))
     if not planes:
         return _refused("no plane in the cloud", n_in, n_points_used=len(down))
-    plane = planes[0]
+    target = _target_plane(planes, cfg)
+    plane = planes[target]
     inl = down.points[plane.inliers]
-    tilt = float(np.degrees(np.arccos(np.clip(abs(plane.normal[2]), 0.0, 1.0))))
+    tilt = _tilt_deg(plane)
     height = float(plane.centroid[2])
     level = tilt <= cfg.max_tilt_deg
     height_ok = abs(height - cfg.base_height_m) <= cfg.height_tolerance_m and level
@@ -188,8 +191,21 @@ def _decide(cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig,
              "no continuous surface to the plane (gap or step in the way)"),
         ) if bad
     ]
-    return SwitchDecision(True, area.available, height_ok, S, pose, planes, corridor, 0, height,
-                          tilt, n_in, len(down), b_s, outline, area, "; ".join(reasons))
+    return SwitchDecision(True, area.available, height_ok, S, pose, planes, corridor, target,
+                          height, tilt, n_in, len(down), b_s, outline, area, "; ".join(reasons))
+
+
+def _tilt_deg(plane: Plane) -> float:
+    return float(np.degrees(np.arccos(np.clip(abs(plane.normal[2]), 0.0, 1.0))))
+
+
+def _target_plane(planes: tuple[Plane, ...], cfg: SwitchConfig) -> int:
+    """The largest level plane at base height (the surface continuing ahead), else the largest."""
+    for k, p in enumerate(planes):
+        if (_tilt_deg(p) <= cfg.max_tilt_deg
+                and abs(float(p.centroid[2]) - cfg.base_height_m) <= cfg.height_tolerance_m):
+            return k
+    return 0
 
 
 def _pose(centre_xy: np.ndarray, yaw: float, plane: Plane) -> FootPose:

@@ -91,8 +91,8 @@ def inspection_route(graph_or_edges: object, start: Hashable, end: Hashable,
     walked = edges.required.astype(np.int64)
     exact = True
     links = _link_pieces(edges, adjacency, s, t)
-    if links.size:
-        exact = False
+    if links.size:  # exact still when nothing is required: the links are then the s-t path
+        exact = not edges.required.any()
         np.add.at(walked, links, 1)
     if method == "thesis":
         if not edges.required.all():

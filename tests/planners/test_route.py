@@ -178,3 +178,10 @@ def test_edge_list_input_with_required_pairs():
     assert result.length >= brute_force_length(COUNTER_EXAMPLE, 6, 5, mask) - 1e-9
     with pytest.raises(GraphError, match="not in the graph"):
         inspection_route(edges, 6, 5, required=[(1, 99)])
+
+
+def test_nothing_required_is_the_shortest_path():
+    members = [("a", "b", 1.0), ("b", "c", 1.0), ("a", "c", 5.0), ("c", "d", 2.0)]
+    result = inspection_route(members, "a", "d", required=[False] * 4)
+    assert result.exact and result.length == pytest.approx(4.0)
+    assert result.order == ("a", "b", "c", "d") and result.required_length == 0.0

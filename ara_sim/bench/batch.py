@@ -1,0 +1,64 @@
+"""`ara-sim bench batch`: how a batch scales from one local worker to two, same trials, same run.
+
+The trials are those of `ara-sim batch` (seeds from `SeedSequence(0)`) of `jump-random` when it
+is registered, else `drive-wall`. Each pool is started and warmed (every worker imports the
+scenarios) before its clock starts, so `batch_speedup_2w` is the steady-state ratio of one
+worker's wall time over two workers'; `batch_speedup_2w_cold` includes starting the pool, as a
+short `ara-sim batch` pays it. Both engines run the same trials; the two runs' results are
+compared (without machine timings) and must be identical.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import wait
+
+from ara_sim.batch import comparable, local_pool, on_pool, trial_seed
+from ara_sim.scenarios import all_scenarios
+
+PREFERRED = ("jump-random", "drive-wall")
+
+
+def _pause(seconds: float) -> None:
+    time.sleep(seconds)
+
+
+def _timed_run(workers: int, scenario: str, todo: list[tuple[int, int]]) -> dict:
+    cold = time.perf_counter()
+    pool = local_pool(workers)
+    try:
+        # one pause per worker, held long enough that each worker takes one: all are started
+        wait([pool.submit(_pause, 0.3) for _ in range(workers)])
+        start = time.perf_counter()
+        trials = sorted(on_pool(pool, scenario, todo), key=lambda t: t["index"])
+        end = time.perf_counter()
+    finally:
+        pool.shutdown(wait=True)
+    return {"warm_s": end - start, "cold_s": end - cold - 0.3, "trials": trials}
+
+
+def run(quick: bool) -> dict:
+    names = all_scenarios()
+    scenario = next(n for n in PREFERRED if n in names)
+    n = 4 if quick else 12
+    todo = [(i, trial_seed(0, i)) for i in range(n)]
+    one = _timed_run(1, scenario, todo)
+    two = _timed_run(2, scenario, todo)
+    per_trial_2w_s = two["warm_s"] / n
+    return {
+        "scenario": scenario,
+        "trials": n,
+        "cores": os.cpu_count(),
+        "one_worker_s": one["warm_s"],
+        "two_workers_s": two["warm_s"],
+        "batch_speedup_2w": one["warm_s"] / two["warm_s"],
+        "batch_speedup_2w_cold": one["cold_s"] / two["cold_s"],
+        "target_speedup_2w": 1.8,
+        "trials_per_s_2w": 1.0 / per_trial_2w_s,
+        "projected_1000_trials_2w_min": 1000 * per_trial_2w_s / 60.0,
+        "target_1000_jump_random_min": 10.0,
+        "identical_results": [comparable(t) for t in one["trials"]]
+        == [comparable(t) for t in two["trials"]],
+        "successes": sum(t["success"] for t in two["trials"]),
+    }

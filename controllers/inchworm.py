@@ -1,0 +1,333 @@
+"""The inch-worm jump (thesis 3.2, Fig. 5.4), executed step by step through a `Backend`.
+
+Given a `planners.jump.JumpPlan` (poses in the perception frame), the controller drives to the
+convenient pose P_conv, then for every step: clamps the base foot (touched) and waits until its
+adhesion is confirmed (gap at contact and contact force present), releases the swinging foot,
+lifts it, carries it above the target and descends along the target's normal with mink
+differential IK in the loop (`controllers.arm_ik`), touches down, and confirms the new adhesion
+before the next step may release anything. After the last step both arrays go untouched and the
+arm returns to the mobile pose.
+
+A touch-down that does not come in time, or an array that does not adhere (not steel), aborts:
+the foot goes back to where it lifted off and clamps there; nothing else is ever released.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.arm_ik import ArmIK, pose_error
+from controllers.hardware import Command, MagnetMode, Observation
+from controllers.kinematics import ArmKinematics, Foot, home_arm, invert
+from controllers.robot import RobotGeometry
+from planners.jump import JumpPlan, Step
+
+T, U, R = MagnetMode.TOUCHED, MagnetMode.UNTOUCHED, MagnetMode.RELEASED
+
+
+@dataclass(frozen=True)
+class JumpConfig:
+    confirm_force_n: float = 300.0
+    confirm_gap_m: float = 0.0012
+    contact_gap_m: float = 0.0015
+    confirm_timeout_s: float = 2.0
+    release_wait_s: float = 0.7
+    lift_m: float = 0.06
+    approach_m: float = 0.05
+    cart_speed_m_s: float = 0.12
+    rot_speed_rad_s: float = 0.45
+    descend_speed_m_s: float = 0.03
+    descend_overshoot_m: float = 0.02
+    segment_timeout_s: float = 12.0
+    settle_s: float = 0.6
+    drive_speed_m_s: float = 0.08
+
+
+class Phase(enum.Enum):
+    DRIVE = "drive"
+    CLAMP = "clamp"
+    RELEASE = "release"
+    LIFT = "lift"
+    TRANSFER = "transfer"
+    DESCEND = "descend"
+    CONFIRM = "confirm"
+    MOBILE = "mobile"
+    RETURN = "return"
+    DONE = "done"
+
+
+def _interp(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
+    """Pose between a and b (4, 4): position linear, rotation along the geodesic."""
+    out = np.eye(4)
+    out[:3, 3] = (1 - s) * a[:3, 3] + s * b[:3, 3]
+    rel = a[:3, :3].T @ b[:3, :3]
+    angle = np.arccos(np.clip((np.trace(rel) - 1) / 2, -1.0, 1.0))
+    if angle < 1e-9:
+        out[:3, :3] = a[:3, :3]
+        return out
+    axis = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
+    norm = np.linalg.norm(axis)
+    if norm < 1e-9:  # 180 degrees: any perpendicular axis
+        w, v = np.linalg.eigh(rel + rel.T)
+        axis = v[:, np.argmax(w)]
+    else:
+        axis = axis / norm
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    th = s * angle
+    out[:3, :3] = a[:3, :3] @ (np.eye(3) + np.sin(th) * k + (1 - np.cos(th)) * k @ k)
+    return out
+
+
+def _offset(pose: np.ndarray, along_z: float) -> np.ndarray:
+    out = pose.copy()
+    out[:3, 3] = pose[:3, 3] + along_z * pose[:3, 2]
+    return out
+
+
+class InchwormJump:
+    """Runs one jump plan; `done`, `succeeded`, `aborted` and `events` report the outcome."""
+
+    def __init__(self, plan: JumpPlan, control_period_s: float, ik: ArmIK | None = None,
+                 config: JumpConfig | None = None, geometry: RobotGeometry | None = None):
+        self.plan = plan
+        self.dt = control_period_s
+        self.ik = ik or ArmIK()
+        self.kin: ArmKinematics = self.ik.kin
+        self.cfg = config or JumpConfig()
+        self.geo = geometry or RobotGeometry()
+        self.phase = Phase.DRIVE if plan.drive_m > 1e-3 else Phase.CLAMP
+        self.modes = [U, U]
+        self.step_index = 0
+        self.events: list[tuple[float, str]] = []
+        self.succeeded = False
+        self.aborted = False
+        self.abort_reason = ""
+        self._t0: float | None = None
+        self._q: np.ndarray | None = None
+        self._odo0: float | None = None
+        # feet poses in the perception frame (bookkeeping updated at every touch-down)
+        self.pose = {Foot.FRONT: np.eye(4), Foot.REAR: np.eye(4)}
+        self.pose[Foot.REAR][0, 3] = -self.geo.foot_spacing_m
+        self._segment: tuple[np.ndarray, np.ndarray, float] | None = None
+        self._lift_off: np.ndarray | None = None
+        self._returning = False
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def done(self) -> bool:
+        return self.phase is Phase.DONE
+
+    @property
+    def step(self) -> Step:
+        return self.plan.steps[self.step_index]
+
+    @property
+    def swing(self) -> Foot:
+        return Foot.FRONT if self.step.swing == "front" else Foot.REAR
+
+    def _enter(self, phase: Phase, obs: Observation, note: str = "") -> None:
+        self.phase = phase
+        self._t0 = obs.time_s
+        self.events.append((obs.time_s, f"{phase.value}{': ' + note if note else ''}"))
+
+    def _elapsed(self, obs: Observation) -> float:
+        return obs.time_s - (self._t0 if self._t0 is not None else obs.time_s)
+
+    def _cmd(self, q: np.ndarray | None = None) -> Command:
+        return Command(joint_target_rad=None if q is None else tuple(q),
+                       magnet_modes=(self.modes[0], self.modes[1]))
+
+    def adhered(self, obs: Observation, foot: Foot) -> bool:
+        f = obs.feet[foot]
+        return (f.magnet_mode is T and f.gap_m <= self.cfg.confirm_gap_m
+                and f.contact_force_n >= self.cfg.confirm_force_n)
+
+    def _swing_in_base(self, q: np.ndarray) -> np.ndarray:
+        return self.kin.swing_in_base(q, self.swing.other)
+
+    def _target_in_base(self, pose_p: np.ndarray) -> np.ndarray:
+        return invert(self.pose[self.swing.other]) @ pose_p
+
+    def _start_segment(self, goal_base: np.ndarray, obs: Observation) -> None:
+        start = self._swing_in_base(self._q)
+        dp, dr = pose_error(start, goal_base)
+        duration = max(dp / self.cfg.cart_speed_m_s, dr / self.cfg.rot_speed_rad_s, 0.2)
+        self._segment = (start, goal_base, duration)
+        self._t0 = obs.time_s
+
+    def _track(self, obs: Observation) -> bool:
+        """One IK tick along the current segment; True once the end pose is reached."""
+        start, goal, duration = self._segment
+        s = min(1.0, self._elapsed(obs) / duration)
+        self._q = self.ik.step(self._q, self.swing.other, _interp(start, goal, s), self.dt)
+        dp, dr = pose_error(self._swing_in_base(self._q), goal)
+        return s >= 1.0 and dp < 0.004 and dr < 0.03
+
+    def _abort(self, obs: Observation, reason: str) -> None:
+        self.aborted = True
+        self.abort_reason = reason
+        self._returning = True
+        self.modes[self.swing] = R
+        self._enter(Phase.RETURN, obs, reason)
+        self._start_segment(_offset(self._lift_off, self.cfg.approach_m), obs)
+        self._return_stage = 0
+
+    # ------------------------------------------------------------------ the loop
+    def update(self, obs: Observation) -> Command:
+        cfg = self.cfg
+        if self._q is None:
+            self._q = np.asarray(obs.joint_pos_rad, float)
+        p = self.phase
+        if p is Phase.DRIVE:
+            return self._drive(obs)
+        if p is Phase.CLAMP:
+            base = self.swing.other
+            self.modes[base] = T
+            if self.adhered(obs, base):
+                self._enter(Phase.RELEASE, obs, f"{base.name.lower()} confirmed")
+                self.modes[self.swing] = R
+            elif self._elapsed(obs) > cfg.confirm_timeout_s:
+                self.aborted, self.abort_reason = True, "base array did not adhere"
+                self.modes = [U, U]
+                self._enter(Phase.DONE, obs, self.abort_reason)
+            return self._cmd()
+        if p is Phase.RELEASE:
+            if self._elapsed(obs) >= cfg.release_wait_s:
+                self._q = np.asarray(obs.joint_pos_rad, float)
+                self._lift_off = self._swing_in_base(self._q)
+                self._enter(Phase.LIFT, obs)
+                self._start_segment(_offset(self._lift_off, cfg.lift_m), obs)
+            return self._cmd(self._q)
+        if p is Phase.LIFT:
+            if self._track(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
+                self._enter(Phase.TRANSFER, obs)
+                above = _offset(self._target_in_base(self.step.target), cfg.approach_m)
+                self._start_segment(above, obs)
+            return self._cmd(self._q)
+        if p is Phase.TRANSFER:
+            if self._track(obs):
+                self._enter(Phase.DESCEND, obs)
+                self.modes[self.swing] = T  # array out first: it meets the steel before wheels
+                goal = _offset(self._target_in_base(self.step.target), -cfg.descend_overshoot_m)
+                self._start_segment(goal, obs)
+                self._segment = (*self._segment[:2], (cfg.approach_m + cfg.descend_overshoot_m)
+                                 / cfg.descend_speed_m_s)
+            elif self._elapsed(obs) > cfg.segment_timeout_s:
+                self._abort(obs, "could not reach the approach pose")
+            return self._cmd(self._q)
+        if p is Phase.DESCEND:
+            if obs.feet[self.swing].gap_m <= cfg.contact_gap_m:
+                self._q = np.asarray(obs.joint_pos_rad, float)  # stop pushing
+                self._enter(Phase.CONFIRM, obs, "contact")
+                return self._cmd(self._q)
+            if self._track(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
+                self._abort(obs, "no touch-down at the target")
+            return self._cmd(self._q)
+        if p is Phase.CONFIRM:
+            if self.adhered(obs, self.swing):
+                self._landed(obs)
+            elif self._elapsed(obs) > cfg.confirm_timeout_s:
+                self._abort(obs, "target array did not adhere (not steel?)")
+            return self._cmd(self._q)
+        if p is Phase.RETURN:
+            return self._return(obs)
+        if p is Phase.MOBILE:
+            self.modes = [U, U]
+            if self._elapsed(obs) >= cfg.settle_s:
+                self.succeeded = not self.aborted
+                self._enter(Phase.DONE, obs)
+            return self._cmd(home_arm())
+        return self._cmd()
+
+    def _landed(self, obs: Observation) -> None:
+        q = np.asarray(obs.joint_pos_rad, float)
+        swing = self.swing
+        self.pose[swing] = self.pose[swing.other] @ self.kin.swing_in_base(q, swing.other)
+        self._q = q
+        self.events.append((obs.time_s, f"step {self.step_index + 1} landed ({swing.name.lower()})"))
+        if self._returning:
+            self._enter(Phase.DONE, obs, "returned after abort")
+            return
+        self.step_index += 1
+        if self.step_index >= len(self.plan.steps):
+            self._enter(Phase.MOBILE, obs)
+        else:
+            self._enter(Phase.CLAMP, obs)
+
+    def _return(self, obs: Observation) -> Command:
+        cfg = self.cfg
+        if self._return_stage == 0:
+            if self._track(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
+                self._return_stage = 1
+                self.modes[self.swing] = T
+                self._start_segment(_offset(self._lift_off, -cfg.descend_overshoot_m), obs)
+                self._segment = (*self._segment[:2], (cfg.approach_m + cfg.descend_overshoot_m)
+                                 / cfg.descend_speed_m_s)
+            return self._cmd(self._q)
+        if self._return_stage == 1:
+            if obs.feet[self.swing].gap_m <= cfg.contact_gap_m or self._track(obs):
+                self._q = np.asarray(obs.joint_pos_rad, float)
+                self._return_stage = 2
+                self._t0 = obs.time_s
+            return self._cmd(self._q)
+        if self.adhered(obs, self.swing):
+            self._enter(Phase.DONE, obs, "foot back at its start, clamped")
+        return self._cmd(self._q)
+
+    def _drive(self, obs: Observation) -> Command:
+        angles = [a for foot in obs.feet for a in foot.wheel_angle_rad]
+        odo = float(np.mean(angles))
+        if self._odo0 is None:
+            self._odo0 = odo
+        driven = (odo - self._odo0) * self.geo.wheel_radius_m
+        remaining = self.plan.drive_m - driven
+        if remaining <= 0.002:
+            self.pose[Foot.FRONT][0, 3] = driven
+            self.pose[Foot.REAR][0, 3] = driven - self.geo.foot_spacing_m
+            self._enter(Phase.CLAMP, obs, f"at P_conv after {driven:.3f} m")
+            return self._cmd()
+        v = max(0.01, min(self.cfg.drive_speed_m_s, remaining * 2.0))
+        w = v / self.geo.wheel_radius_m
+        return Command(wheel_speed_rad_s=(w, w, w, w), magnet_modes=(U, U))
+
+
+class IKReach:
+    """The planner's `reach` test: can the swing foot get to a pose (and its approach) by IK?
+
+    Poses are (4, 4) in the perception frame. Several seeds are tried (the mobile pose is a
+    singular configuration for bringing the feet closer); results are cached.
+    """
+
+    SEEDS = (
+        np.zeros(6),
+        np.array([0.6, 0.0, -1.2, 1.2, 0.0, -0.6]),
+        np.array([-0.6, 0.0, 1.2, -1.2, 0.0, 0.6]),
+        np.array([0.0, 0.4, 0.0, 0.0, 0.4, 0.0]),
+        np.array([0.0, -0.4, 0.0, 0.0, -0.4, 0.0]),
+    )
+
+    def __init__(self, ik: ArmIK, approach_m: float = JumpConfig().approach_m):
+        self.ik = ik
+        self.approach_m = approach_m
+        self.calls = 0
+        geo = RobotGeometry()
+        self.pillar_m = geo.foot_height_m + 0.02 + geo.arm_offsets_m[0]  # sole to joint 1
+        self.span_m = float(sum(geo.arm_offsets_m[1:-1]))
+
+    def __call__(self, swing: str, base_pose: np.ndarray, swing_pose: np.ndarray) -> bool:
+        self.calls += 1
+        base = Foot.REAR if swing == "front" else Foot.FRONT
+        target = invert(base_pose) @ swing_pose
+        # necessary condition first: the pillar tops can be at most the span apart
+        pillar = np.array([0.0, 0.0, self.pillar_m, 1.0])
+        if np.linalg.norm((target @ pillar)[:3] - pillar[:3]) > self.span_m + 1e-3:
+            return False
+        above = _offset(target, self.approach_m)
+        for seed in self.SEEDS:
+            first = self.ik.reach(home_arm() + seed, base, target)
+            if first.reachable and self.ik.reach(first.q, base, above).reachable:
+                return True
+        return False

@@ -1,0 +1,52 @@
+"""`python -m controllers.serial_check`: open the robot's two ports and report the link.
+
+    python -m controllers.serial_check --arduino /dev/ttyACM0 --dynamixel /dev/ttyUSB0 [--baud N]
+
+Configures a `RobotBackend` (Arduino handshake, ping of servos 1-6, profile velocity), reads one
+observation, prints one line and closes. On bad input (a port that does not exist, is busy, or
+answers nothing valid at the given baud rate) it prints one line to stderr and exits 2, never a
+traceback; 0 when the robot answered.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from controllers.hardware import BackendError
+from controllers.link_arduino import LinkConfig
+from controllers.serial_robot import RobotBackend, RobotConfig
+
+EXIT_BAD_INPUT = 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="serial_check", description=__doc__.splitlines()[0])
+    parser.add_argument("--arduino", default="/dev/ttyACM0", help="Arduino port or URL")
+    parser.add_argument("--dynamixel", default="/dev/ttyUSB0", help="Dynamixel bus port")
+    parser.add_argument("--baud", type=int, default=1_000_000, help="Arduino baud rate")
+    parser.add_argument("--connect-timeout", type=float, default=1.0, help="seconds")
+    args = parser.parse_args(argv)
+    config = RobotConfig(
+        link=LinkConfig(url=args.arduino, baud=args.baud, connect_timeout_s=args.connect_timeout),
+        dynamixel_url=args.dynamixel,
+    )
+    backend = RobotBackend(config)
+    try:
+        backend.configure()
+        obs = backend.read()
+    except BackendError as exc:
+        sys.stderr.write(f"serial_check: error: {exc}\n")
+        return EXIT_BAD_INPUT
+    finally:
+        backend.close()
+    gaps = ", ".join(f"{f.gap_m * 1000:.2f}" for f in obs.feet)
+    modes = ", ".join(f.magnet_mode.value for f in obs.feet)
+    sys.stdout.write(
+        f"link ok: arrays {modes}; gaps {gaps} mm; {len(obs.joint_pos_rad)} servos answered\n"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,401 @@
+"""Inch-worm jump planning (thesis 3.2): from perceived surfaces to a sequence of foot steps.
+
+Frame: the robot base frame at perception time (front foot frame: x forward, z up, z = 0 on the
+surface the robot stands on). A plan is: drive `drive_m` straight ahead in mobile mode (to the
+convenient pose P_conv), then a list of single-foot steps, each with the swinging foot's target
+pose; the robot ends in the mobile configuration (feet `spacing_m` apart, home pose) on the
+target surface.
+
+Two gaits, chosen by the angle between the base and target planes:
+
+- `cross` (>= `cross_angle_deg`, e.g. a perpendicular wall, thesis 5.2.2): the front foot lands
+  on the target with its x axis up the target's slope, far enough up that the rear foot fits
+  below it, then the rear foot follows to the mobile pose: two steps, as in Fig. 5.4;
+- `walk` (near-parallel surfaces: steps up or down, gaps): with level feet the arm spans at most
+  0.5 m, so the feet shuffle across one at a time (separation between `min_separation_m` and the
+  reach the IK allows), landing only where a whole foot fits on steel.
+
+Departures from the thesis: the target pose comes from the same safe area check as S_am
+(outline containment, holes included) and must also leave room for the whole robot in its
+mobile configuration; every step's reach is checked with the robot's IK (the `reach` callable)
+before any magnet changes, and the plan is refused with a reason instead of attempted.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+import shapely.affinity
+from shapely.geometry import Polygon
+
+from perception.boundary import from_plane_2d, outline_polygon, plane_basis, to_plane_2d
+from perception.planes import RansacConfig, detect_planes
+
+FOOT_LENGTH_M = 0.21
+FOOT_WIDTH_M = 0.19
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A perceived planar steel surface: unit normal (toward the robot), a point on it, outline."""
+
+    normal: np.ndarray
+    origin: np.ndarray
+    outline: Polygon  # in the plane's (u, v) coordinates of perception.boundary.plane_basis
+    n_points: int = 0
+    open_direction: np.ndarray | None = None  # in-plane (3,): the surface runs out of view there
+
+    def uv(self, p: np.ndarray) -> np.ndarray:
+        return to_plane_2d(np.atleast_2d(p), self.origin, self.normal)[0]
+
+    def project(self, p: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, float)
+        return p - ((p - self.origin) @ self.normal) * self.normal
+
+    def foot_fits(self, pose: np.ndarray, margin_m: float = 0.01) -> bool:
+        """True if a foot at `pose` (4, 4) lies inside the outline with `margin_m` to spare."""
+        c = pose[:3, 3]
+        ex, ey = pose[:3, 0], pose[:3, 1]
+        hl, hw = FOOT_LENGTH_M / 2 + margin_m, FOOT_WIDTH_M / 2 + margin_m
+        corners = [c + sx * hl * ex + sy * hw * ey for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+        rect = Polygon(to_plane_2d(np.array(corners), self.origin, self.normal))
+        return bool(self.outline.contains(rect))
+
+    def angle_to(self, other: Surface) -> float:
+        return float(np.degrees(np.arccos(np.clip(abs(self.normal @ other.normal), 0.0, 1.0))))
+
+
+@dataclass(frozen=True)
+class Step:
+    swing: str  # "front" or "rear": the foot that moves; the other one is clamped
+    target: np.ndarray  # (4, 4) the swing foot's pose at touch-down, perception frame
+    surface: int  # index of the surface it lands on (0 = base, 1 = target)
+
+
+@dataclass(frozen=True)
+class JumpPlan:
+    gait: str
+    drive_m: float
+    steps: tuple[Step, ...]
+    target: Surface
+
+
+@dataclass(frozen=True)
+class Refusal:
+    reason: str
+
+
+@dataclass(frozen=True)
+class JumpConfig:
+    spacing_m: float = 0.5  # foot centres in the mobile configuration
+    min_separation_m: float = 0.25  # feet closer than this collide
+    cross_angle_deg: float = 25.0
+    max_drive_m: float = 1.5
+    margin_m: float = 0.01
+    search_step_m: float = 0.02
+    max_steps: int = 8
+    corner_gap_m: float = 0.12
+    blind_zone_m: float = 0.45  # ahead of the front foot the camera sees nothing this close
+    assume_beyond_view_m: float = 0.8  # a surface cut off by the image edge continues this far
+
+
+# reach(swing, base_pose, swing_pose) -> bool, poses (4, 4) in the perception frame
+Reach = Callable[[str, np.ndarray, np.ndarray], bool]
+
+
+def foot_pose(position: np.ndarray, x_axis: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    z = normal / np.linalg.norm(normal)
+    x = x_axis - (x_axis @ z) * z
+    x /= np.linalg.norm(x)
+    t = np.eye(4)
+    t[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    t[:3, 3] = position
+    return t
+
+
+def surfaces_from_cloud(
+    points: np.ndarray, camera_to_base: np.ndarray, seed: int = 0, voxel_m: float = 0.01,
+    ransac: RansacConfig | None = None,
+    intrinsics: tuple[float, float, float, float] | None = None,
+) -> list[Surface]:
+    """Planar surfaces of a robot-frame cloud, largest first, normals toward the camera.
+
+    With the camera's `intrinsics`, a surface whose upper edge in the image (over more than
+    10 cm) is the image border or the sensor's minimum range is marked open in that direction:
+    it continues out of view.
+    """
+    from perception.cloud import PointCloud, voxel_downsample
+
+    camera_position = camera_to_base[:3, 3]
+    cloud = voxel_downsample(PointCloud.from_array(points, "robot"), voxel_m)
+    pts = cloud.points
+    cfg = ransac or RansacConfig(distance_threshold_m=0.005, min_fraction=0.03, max_planes=4)
+    out = []
+    for plane in detect_planes(pts, cfg, seed=seed):
+        n = plane.normal / np.linalg.norm(plane.normal)
+        if n @ (camera_position - plane.centroid) < 0:
+            n = -n
+        inl = pts[plane.inliers]
+        outline = outline_polygon(to_plane_2d(inl, plane.centroid, n), voxel_m, fill_neighbours=4)
+        if not outline.is_empty:
+            outline = max(getattr(outline, "geoms", [outline]), key=lambda g: g.area)
+            opening = None
+            if intrinsics is not None:
+                opening = _open_direction(inl, n, camera_to_base, intrinsics)
+            out.append(Surface(n, plane.centroid.copy(), outline, len(inl), opening))
+    return out
+
+
+def _open_direction(inliers: np.ndarray, normal: np.ndarray, camera_to_base: np.ndarray,
+                    intrinsics: tuple[float, float, float, float], edge_px: float = 6.0,
+                    min_range_m: float = 0.45) -> np.ndarray | None:
+    """In-plane direction toward the image's top if the surface is cut off there: by the
+    image's top edge, or by the sensor's minimum range (too close to be seen)."""
+    fx, fy, cx, cy = intrinsics
+    rot, pos = camera_to_base[:3, :3], camera_to_base[:3, 3]
+    cam = (inliers - pos) @ rot  # into the optical frame
+    v = fy * cam[:, 1] / cam[:, 2] + cy
+    upper = v < np.percentile(v, 10)
+    top = inliers[(v < edge_px) | (upper & (cam[:, 2] < min_range_m + 0.02))]
+    if len(top) < 2 or np.ptp(top, axis=0).max() < 0.10:
+        return None
+    up_img = rot @ np.array([0.0, -1.0, 0.0])  # image "up" in the base frame
+    d = up_img - (up_img @ normal) * normal
+    return d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-6 else None
+
+
+def split_base(surfaces: list[Surface], tol_m: float = 0.02) -> tuple[Surface | None, list[Surface]]:
+    """The surface the robot stands on (level, through z = 0) and the others."""
+    for k, s in enumerate(surfaces):
+        if s.normal[2] > np.cos(np.radians(10)) and abs(s.origin[2]) < tol_m:
+            return s, surfaces[:k] + surfaces[k + 1 :]
+    return None, surfaces
+
+
+def mobile_rear(front: np.ndarray, spacing: float) -> np.ndarray:
+    rear = front.copy()
+    rear[:3, 3] = front[:3, 3] - spacing * front[:3, 0]
+    return rear
+
+
+def robot_at(drive: float, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    front = np.eye(4)
+    front[0, 3] = drive
+    return front, mobile_rear(front, spacing)
+
+
+def _world_x(surface: Surface, region) -> np.ndarray:
+    """Robot-frame x of the corners of a plane-coordinate region's bounding box."""
+    env = np.asarray(region.envelope.exterior.coords)
+    return from_plane_2d(env, surface.origin, surface.normal)[:, 0]
+
+
+def _strip(base: Surface, x0: float, x1: float, half_width: float) -> Polygon:
+    corners = np.array([[x0, -half_width, 0.0], [x1, -half_width, 0.0], [x1, half_width, 0.0],
+                        [x0, half_width, 0.0]])
+    return Polygon(to_plane_2d(corners, base.origin, base.normal))
+
+
+def _max_drive(base: Surface, target: Surface, cfg: JumpConfig) -> float:
+    """How far the robot can drive straight ahead with both feet on the base surface.
+
+    The camera does not see the steel under the robot; the robot stands on it, so the strip it
+    covers counts as base surface. Where the base runs into a rising target (a corner), the
+    last few centimetres before the corner are lost to mixed pixels: if the seen base ends
+    within `corner_gap_m` of the target plane along the robot's path, the base is taken to
+    reach it.
+    """
+    hl, hw = FOOT_LENGTH_M / 2, FOOT_WIDTH_M / 2 + 2 * cfg.margin_m
+    known = base.outline.union(_strip(base, -cfg.spacing_m - hl, hl, hw))
+    # the camera's blind zone (closer than its minimum range) ahead of the front foot: if the
+    # seen base starts within it along the path, the floor in between is the same surface
+    ahead = base.outline.intersection(_strip(base, hl, hl + cfg.blind_zone_m, hw))
+    if not ahead.is_empty:
+        first = float(_world_x(base, ahead).min())
+        known = known.union(_strip(base, hl - 0.01, first + 0.01, hw))
+    n = target.normal
+    if abs(n[0]) > 1e-6 and target.angle_to(base) >= cfg.cross_angle_deg:
+        x_corner = float(target.origin[0] + (n[1] * target.origin[1] + n[2] * target.origin[2]) / n[0])
+        path = known.intersection(_strip(base, 0.0, 5.0, hw))
+        seen_end = float(_world_x(base, path).max()) if not path.is_empty else 0.0
+        if 0.0 < x_corner - seen_end < cfg.corner_gap_m:
+            known = known.union(_strip(base, seen_end - 0.01, x_corner - 0.005, hw))
+    known = known.buffer(0)
+    seen = Surface(base.normal, base.origin, known, base.n_points)
+    d = 0.0
+    while d + cfg.search_step_m <= cfg.max_drive_m:
+        front, _ = robot_at(d + cfg.search_step_m, cfg.spacing_m)
+        if not seen.foot_fits(front, cfg.margin_m):
+            break
+        d += cfg.search_step_m
+    return d
+
+
+def plan_jump(base: Surface, target: Surface, reach: Reach, config: JumpConfig | None = None
+              ) -> JumpPlan | Refusal:
+    """A step sequence from the base surface onto `target`, or the reason there is none."""
+    cfg = config or JumpConfig()
+    cross = target.angle_to(base) >= cfg.cross_angle_deg
+    if cross and target.open_direction is not None:
+        a = _ascent(base, target)
+        if target.open_direction @ a > 0.7:
+            target = extended(target, a, cfg.assume_beyond_view_m)
+    if not _fits_somewhere(target, cfg):
+        return Refusal("target too small: no foot placement fits on it (Algorithm 2)")
+    d_max = _max_drive(base, target, cfg)
+    if cross:
+        return _plan_cross(base, target, reach, d_max, cfg)
+    return _plan_walk(base, target, reach, d_max, cfg)
+
+
+def _fits_somewhere(target: Surface, cfg: JumpConfig) -> bool:
+    inner = target.outline.buffer(-(FOOT_WIDTH_M / 2 + cfg.margin_m))
+    if inner.is_empty:
+        return False
+    # a foot fits if a rectangle fits at some orientation: test the inner region's extent
+    mrr = shapely.minimum_rotated_rectangle(target.outline)
+    xy = np.asarray(mrr.exterior.coords)[:4]
+    sides = sorted(np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1))
+    return sides[0] >= FOOT_WIDTH_M + 2 * cfg.margin_m and sides[-1] >= FOOT_LENGTH_M + 2 * cfg.margin_m
+
+
+def _ascent(base: Surface, target: Surface) -> np.ndarray:
+    """Unit in-plane direction of the target pointing away from the base surface."""
+    a = base.normal - (base.normal @ target.normal) * target.normal
+    return a / np.linalg.norm(a)
+
+
+def _line_point(target: Surface, along: np.ndarray, s: float, lateral_ref: np.ndarray) -> np.ndarray:
+    """Point on the target plane in the robot's vertical mid-plane (y = 0), `s` along `along`."""
+    p0 = target.project(lateral_ref)
+    p = p0 + s * along
+    # keep y = 0 (the robot's mid-plane) by sliding along the in-plane direction normal to `along`
+    side = np.cross(target.normal, along)
+    if abs(side[1]) > 1e-6:
+        p = p - (p[1] / side[1]) * side
+    return p
+
+
+def extended(target: Surface, direction: np.ndarray, length_m: float) -> Surface:
+    """The target assumed to continue `length_m` beyond view along an in-plane `direction`."""
+    u, v = plane_basis(target.normal)
+    shift = np.array([direction @ u, direction @ v])
+    pieces = [shapely.affinity.translate(target.outline, *(shift * k * 0.05))
+              for k in range(int(length_m / 0.05) + 1)]
+    return Surface(target.normal, target.origin, shapely.union_all(pieces).buffer(0),
+                   target.n_points, None)
+
+
+def _plan_cross(base: Surface, target: Surface, reach: Reach, d_max: float, cfg: JumpConfig
+                ) -> JumpPlan | Refusal:
+    """Front foot onto the target, rear foot below it, then the front up to the mobile spacing.
+
+    With level feet the arm spans 0.5 m, but onto a steep surface the rear foot cannot follow
+    straight to 0.5 m below the front: it lands closer (arm folded), and a last step of the
+    front foot up the target re-forms the mobile configuration.
+    """
+    a = _ascent(base, target)
+    corners = np.asarray(target.outline.exterior.coords)
+    u, v = plane_basis(target.normal)
+    pts3 = target.origin + corners[:, :1] * u + corners[:, 1:2] * v
+    low = pts3[np.argmin(pts3 @ a)]
+    lowest = FOOT_LENGTH_M / 2 + cfg.margin_m  # the lowest foot centre on the target
+
+    def on_target(dist: float) -> np.ndarray | None:
+        pose = foot_pose(_line_point(target, a, dist, low), a, target.normal)
+        return pose if target.foot_fits(pose, cfg.margin_m) else None
+
+    if on_target(lowest) is None and on_target(lowest + cfg.spacing_m) is None:
+        room = [on_target(x) is not None for x in np.arange(lowest, lowest + cfg.spacing_m + 0.01, 0.02)]
+        if not any(room):
+            return Refusal("target too small: no foot placement fits on it (Algorithm 2)")
+    step = cfg.search_step_m
+    for s_f in np.arange(lowest + cfg.min_separation_m, lowest + 1.0, step):
+        front_t = on_target(float(s_f))
+        if front_t is None:
+            continue
+        for d in np.arange(d_max, max(d_max - 0.8, -0.3), -step):
+            _, rear0 = robot_at(float(d), cfg.spacing_m)
+            if not reach("front", rear0, front_t):
+                continue
+            for s_r in np.arange(float(s_f) - cfg.min_separation_m, lowest - 1e-9, -step):
+                rear_t = on_target(float(s_r))
+                if rear_t is None or not reach("rear", front_t, rear_t):
+                    continue
+                steps = [Step("front", front_t, 1), Step("rear", rear_t, 1)]
+                if abs(s_f - s_r - cfg.spacing_m) > 1e-6:
+                    final = on_target(float(s_r) + cfg.spacing_m)
+                    if final is None or not reach("front", rear_t, final):
+                        continue
+                    steps.append(Step("front", final, 1))
+                return JumpPlan("cross", float(d), tuple(steps), target)
+    if on_target(lowest) is None or all(
+        on_target(x) is None for x in np.arange(lowest + cfg.spacing_m, lowest + 1.0, step)
+    ):
+        return Refusal("target too small for the robot's mobile configuration")
+    return Refusal("target out of reach from every convenient pose")
+
+
+def _plan_walk(base: Surface, target: Surface, reach: Reach, d_max: float, cfg: JumpConfig
+               ) -> JumpPlan | Refusal:
+    heading = np.array([1.0, 0.0, 0.0])
+    surfaces = (base, target)
+
+    def pose_on(k: int, x: float) -> np.ndarray | None:
+        s = surfaces[k]
+        n = s.normal
+        # the point of surface k on the robot's centre line at forward coordinate x
+        if abs(n[2]) < 1e-6:
+            return None
+        z = s.origin[2] - (n[0] * (x - s.origin[0]) + n[1] * (0.0 - s.origin[1])) / n[2]
+        p = foot_pose(np.array([x, 0.0, z]), heading, n)
+        return p if s.foot_fits(p, cfg.margin_m) else None
+
+    front, rear = robot_at(d_max, cfg.spacing_m)
+    where = {"front": 0, "rear": 0}
+    poses = {"front": front, "rear": rear}
+    steps: list[Step] = []
+    dx = cfg.search_step_m
+    for _ in range(cfg.max_steps):
+        if where["front"] == 1 and where["rear"] == 1:
+            gap = poses["front"][0, 3] - poses["rear"][0, 3]
+            if abs(gap - cfg.spacing_m) < 1e-6:
+                return JumpPlan("walk", d_max, tuple(steps), target)
+            p = pose_on(1, poses["rear"][0, 3] + cfg.spacing_m)
+            if p is None or not reach("front", poses["rear"], p):
+                return Refusal("target too short to re-form the mobile configuration")
+            steps.append(Step("front", p, 1))
+            poses["front"] = p
+            continue
+        # move the front as far as it can go onto the target, else gather the rear behind it
+        moved = False
+        xr = poses["rear"][0, 3]
+        for x in np.arange(xr + cfg.spacing_m, xr + cfg.min_separation_m, -dx):
+            p = pose_on(1, float(x))
+            if p is not None and float(x) > poses["front"][0, 3] and reach("front", poses["rear"], p):
+                steps.append(Step("front", p, 1))
+                poses["front"], where["front"] = p, 1
+                moved = True
+                break
+        if moved:
+            continue
+        xf = poses["front"][0, 3]
+        best = None
+        for k in (1, 0):  # prefer landing the rear on the target
+            for x in np.arange(xf - cfg.min_separation_m, xr, -dx):
+                if k == 1 and where["front"] == 0:
+                    break
+                p = pose_on(k, float(x))
+                if p is not None and float(x) > xr + 1e-9 and reach("rear", poses["front"], p):
+                    best = (k, p)
+                    break
+            if best:
+                break
+        if best is None:
+            return Refusal("target out of reach: no foot step gets closer")
+        steps.append(Step("rear", best[1], best[0]))
+        poses["rear"], where["rear"] = best[1], best[0]
+    return Refusal(f"no plan within {cfg.max_steps} steps")

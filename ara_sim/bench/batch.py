@@ -3,7 +3,8 @@
 The trials are those of `ara-sim batch` (seeds from `SeedSequence(0)`) of `jump-random` when it
 is registered, else `drive-wall`. Each pool is started and warmed (every worker imports the
 scenarios) before its clock starts, so `batch_speedup_2w` is the steady-state ratio of one
-worker's wall time over two workers'; `batch_speedup_2w_cold` includes starting the pool, as a
+worker's wall time over two workers' (each the best of two interleaved runs: other load on the
+machine only ever slows a run down); `batch_speedup_2w_cold` includes starting the pool, as a
 short `ara-sim batch` pays it. Both engines run the same trials; the two runs' results are
 compared (without machine timings) and must be identical.
 """
@@ -43,8 +44,12 @@ def run(quick: bool) -> dict:
     scenario = next(n for n in PREFERRED if n in names)
     n = 4 if quick else 12
     todo = [(i, trial_seed(0, i)) for i in range(n)]
-    one = _timed_run(1, scenario, todo)
-    two = _timed_run(2, scenario, todo)
+    runs: dict[int, list[dict]] = {1: [], 2: []}
+    for _ in range(1 if quick else 2):  # interleaved, best of each: robust to a busy machine
+        for workers in (1, 2):
+            runs[workers].append(_timed_run(workers, scenario, todo))
+    one = min(runs[1], key=lambda r: r["warm_s"])
+    two = min(runs[2], key=lambda r: r["warm_s"])
     per_trial_2w_s = two["warm_s"] / n
     return {
         "scenario": scenario,
@@ -53,12 +58,14 @@ def run(quick: bool) -> dict:
         "one_worker_s": one["warm_s"],
         "two_workers_s": two["warm_s"],
         "batch_speedup_2w": one["warm_s"] / two["warm_s"],
-        "batch_speedup_2w_cold": one["cold_s"] / two["cold_s"],
+        "batch_speedup_2w_cold": min(r["cold_s"] for r in runs[1])
+        / min(r["cold_s"] for r in runs[2]),
         "target_speedup_2w": 1.8,
         "trials_per_s_2w": 1.0 / per_trial_2w_s,
         "projected_1000_trials_2w_min": 1000 * per_trial_2w_s / 60.0,
         "target_1000_jump_random_min": 10.0,
-        "identical_results": [comparable(t) for t in one["trials"]]
-        == [comparable(t) for t in two["trials"]],
+        "identical_results": all([comparable(t) for t in r["trials"]]
+                                 == [comparable(t) for t in one["trials"]]
+                                 for r in runs[1] + runs[2]),
         "successes": sum(t["success"] for t in two["trials"]),
     }

@@ -1,9 +1,11 @@
 """The arm's servo bus: six Dynamixel servos (IDs 1-6) on Protocol 2.0 via the official SDK.
 
 Uses ROBOTIS `dynamixel_sdk` unchanged: `PortHandler` for the port, `PacketHandler(2.0)` for
-ping and single writes, `GroupSyncWrite` for the six goal positions in one packet and
-`GroupSyncRead` for present velocity and position (addresses 128-135, one packet out, six
-status packets back). Control-table addresses and units are the X-series' (XM430):
+ping and writes (goal positions are written one servo at a time with a status reply rather
+than by one unacknowledged SYNC WRITE: a servo that stops answering is noticed in the same tick,
+and the twin has applied every goal before the period runs), `GroupSyncRead` for present
+velocity and position (addresses 128-135, one packet out, six status packets back).
+Control-table addresses and units are the X-series' (XM430):
 
 | entry             | address | bytes | unit                                   |
 | ----------------- | ------- | ----- | -------------------------------------- |
@@ -119,14 +121,11 @@ class DynamixelBus:
             self._check(dxl_id, result, error, "profile velocity")
 
     def write_goals(self, q_rad: tuple[float, ...]) -> None:
-        group = sdk.GroupSyncWrite(self.port, self.packet, ADDR_GOAL_POSITION, 4)
+        """Goal positions [rad]: one acknowledged write per servo."""
         for dxl_id, q in zip(self.ids, q_rad, strict=True):
             pulse = rad_to_pulse(q) & 0xFFFFFFFF
-            group.addParam(dxl_id, list(pulse.to_bytes(4, "little")))
-        result = group.txPacket()
-        if result != sdk.COMM_SUCCESS:
-            self.comm_errors += 1
-            raise BackendError(f"Dynamixel goal write failed ({self.packet.getTxRxResult(result)})")
+            result, error = self.packet.write4ByteTxRx(self.port, dxl_id, ADDR_GOAL_POSITION, pulse)
+            self._check(dxl_id, result, error, "goal position")
 
     def read_state(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Present positions [rad] and velocities [rad/s] of all servos, in ID order."""

@@ -8,10 +8,11 @@ Departures from the thesis:
 
 - S_pa (Eq. 3.2) is "RANSAC found a plane that passes the acceptance of `planes.py`", so a cloud
   of clutter gives S_pa False instead of whatever plane RANSAC happened to return;
-- the target plane is the largest level plane at base height if there is one (the surface the
-  robot is on, continuing ahead; the ground beside a bar can be larger in view), else the
-  largest plane; S_am uses the safe area check of `area.py` on the outline of `boundary.py`
-  (Algorithm 1's points are still computed and reported);
+- the target plane is the largest level plane at base height with room for the foot if there
+  is one (the surface the robot is on, continuing ahead; the ground beside a bar can be larger
+  in view), else the largest plane;
+- S_am uses the safe area check of `area.py` on the outline of `boundary.py` (Algorithm 1's
+  points are still computed and reported);
 - S_hc (Eq. 3.4) compares heights within `height_tolerance_m` instead of exact equality, and
   also requires the plane to be within `max_tilt_deg` of level (a wall at base height is not a
   surface to drive onto);
@@ -162,18 +163,19 @@ def _decide(cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig,
     planes = tuple(detect_planes(down.points, cfg.ransac, seed=cfg.seed, up=np.array([0, 0, 1.0])))
     if not planes:
         return _refused("no plane in the cloud", n_in, n_points_used=len(down))
-    target = _target_plane(planes, cfg)
-    plane = planes[target]
-    inl = down.points[plane.inliers]
+    for target in _candidate_planes(planes, cfg):
+        plane = planes[target]
+        inl = down.points[plane.inliers]
+        b_s = slice_boundary(inl, cfg.alpha_s_m)
+        outline = outline_polygon(to_plane_2d(inl, plane.centroid, plane.normal), cfg.voxel_m)
+        b_xy = to_plane_2d(b_s, plane.centroid, plane.normal) if len(b_s) else np.empty((0, 2))
+        area = find_foot_placement(outline, b_xy, np.zeros(2), foot, cfg.area)
+        if area.available:
+            break
     tilt = _tilt_deg(plane)
     height = float(plane.centroid[2])
     level = tilt <= cfg.max_tilt_deg
     height_ok = abs(height - cfg.base_height_m) <= cfg.height_tolerance_m and level
-    b_s = slice_boundary(inl, cfg.alpha_s_m)
-    xy = to_plane_2d(inl, plane.centroid, plane.normal)
-    outline = outline_polygon(xy, cfg.voxel_m)
-    b_xy = to_plane_2d(b_s, plane.centroid, plane.normal) if len(b_s) else np.empty((0, 2))
-    area = find_foot_placement(outline, b_xy, np.zeros(2), foot, cfg.area)
     pose = None
     if area.placement is not None:
         pose = _pose(area.placement.centre_xy, area.placement.yaw_rad, plane)
@@ -199,13 +201,14 @@ def _tilt_deg(plane: Plane) -> float:
     return float(np.degrees(np.arccos(np.clip(abs(plane.normal[2]), 0.0, 1.0))))
 
 
-def _target_plane(planes: tuple[Plane, ...], cfg: SwitchConfig) -> int:
-    """The largest level plane at base height (the surface continuing ahead), else the largest."""
-    for k, p in enumerate(planes):
-        if (_tilt_deg(p) <= cfg.max_tilt_deg
-                and abs(float(p.centroid[2]) - cfg.base_height_m) <= cfg.height_tolerance_m):
-            return k
-    return 0
+def _candidate_planes(planes: tuple[Plane, ...], cfg: SwitchConfig) -> list[int]:
+    """Planes to try, in order: level planes at base height (the surface the robot is on,
+    continuing ahead), largest first, then the largest plane of all; the last is reported if
+    none has room for the foot."""
+    at_base = [k for k, p in enumerate(planes)
+               if _tilt_deg(p) <= cfg.max_tilt_deg
+               and abs(float(p.centroid[2]) - cfg.base_height_m) <= cfg.height_tolerance_m]
+    return at_base + ([] if 0 in at_base else [0])
 
 
 def _pose(centre_xy: np.ndarray, yaw: float, plane: Plane) -> FootPose:

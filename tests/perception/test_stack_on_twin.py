@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import shapely
@@ -26,9 +28,17 @@ def _frame(spec, seed=0):
         raise
 
 
+def _at_edge(spec, back_m: float = 0.30):
+    """The fixture with the robot spawned `back_m` before the start slab's far edge."""
+    start = next(s for s in spec.truth.steel_surfaces if s.name.startswith("start"))
+    edge_x = max(p[0] for p in start.outline)
+    spawn = dict(spec.truth.spawn, pos=[edge_x - back_m, 0.0, start.outline[0][2]], yaw=0.0)
+    return replace(spec, truth=replace(spec.truth, spawn=spawn))
+
+
 @pytest.mark.parametrize("name", ["step-down", "step-up"])
 def test_step_fixtures_need_a_jump(name):
-    spec = fixtures.build_fixture(name, seed=1)
+    spec = _at_edge(fixtures.build_fixture(name, seed=1))
     frame = _frame(spec)
     d = decide_from_camera(frame.points_camera_m, frame.camera_to_base)
     dz = spec.truth.extras["height_difference_m"]
@@ -37,14 +47,21 @@ def test_step_fixtures_need_a_jump(name):
 
 
 def test_perpendicular_fixture_needs_a_jump():
-    frame = _frame(fixtures.build_fixture("perpendicular", seed=1))
+    frame = _frame(_at_edge(fixtures.build_fixture("perpendicular", seed=1)))
     d = decide_from_camera(frame.points_camera_m, frame.camera_to_base)
     assert not d.S
     assert d.plane_tilt_deg is None or d.plane_tilt_deg > 60 or not d.area_available
 
 
+def test_start_slab_far_from_its_edge_keeps_mobile_mode():
+    spec = _at_edge(fixtures.build_fixture("step-down", seed=1), back_m=0.9)
+    frame = _frame(spec)
+    d = decide_from_camera(frame.points_camera_m, frame.camera_to_base)
+    assert d.S, d.reason
+
+
 def test_gap_fixture_needs_a_jump():
-    frame = _frame(fixtures.build_fixture("gap", seed=1))
+    frame = _frame(_at_edge(fixtures.build_fixture("gap", seed=1)))
     d = decide_from_camera(frame.points_camera_m, frame.camera_to_base)
     assert not d.S
 

@@ -62,7 +62,8 @@ class DynamixelBus:
         self.ids = ids
         self.port: sdk.PortHandler | None = None
         self.packet = sdk.PacketHandler(2.0)
-        self.comm_errors = 0
+        self.comm_errors = 0  # transactions that had to be repeated or failed
+        self.attempts = 3
 
     def open(self) -> None:
         if not os.path.exists(self.url):
@@ -95,6 +96,23 @@ class DynamixelBus:
             self.port.closePort()
         self.port = None
 
+    def _retry(self, call):
+        """Run an SDK transaction, again on a timeout or a corrupt reply (at most `attempts`).
+
+        Each attempt flushes the port first (the SDK does), and every transaction here is
+        idempotent, so a late reply to an earlier attempt carries the same data.
+        """
+        for attempt in range(self.attempts):
+            out = call()
+            result = out if isinstance(out, int) else out[-2 if len(out) == 3 else 0]
+            if (
+                result not in (sdk.COMM_RX_TIMEOUT, sdk.COMM_RX_CORRUPT)
+                or attempt == self.attempts - 1
+            ):
+                return out
+            self.comm_errors += 1
+        return out
+
     def _check(self, dxl_id: int, result: int, error: int, what: str) -> None:
         if result != sdk.COMM_SUCCESS or error:
             self.comm_errors += 1
@@ -107,16 +125,20 @@ class DynamixelBus:
 
     def set_torque(self, on: bool) -> None:
         for dxl_id in self.ids:
-            result, error = self.packet.write1ByteTxRx(
-                self.port, dxl_id, ADDR_TORQUE_ENABLE, int(on)
+            result, error = self._retry(
+                lambda i=dxl_id: self.packet.write1ByteTxRx(
+                    self.port, i, ADDR_TORQUE_ENABLE, int(on)
+                )
             )
             self._check(dxl_id, result, error, "torque enable")
 
     def set_profile_velocity(self, speed_rad_s: float) -> None:
         units = max(1, round(speed_rad_s / VELOCITY_UNIT_RAD_S))
         for dxl_id in self.ids:
-            result, error = self.packet.write4ByteTxRx(
-                self.port, dxl_id, ADDR_PROFILE_VELOCITY, units
+            result, error = self._retry(
+                lambda i=dxl_id: self.packet.write4ByteTxRx(
+                    self.port, i, ADDR_PROFILE_VELOCITY, units
+                )
             )
             self._check(dxl_id, result, error, "profile velocity")
 
@@ -124,7 +146,11 @@ class DynamixelBus:
         """Goal positions [rad]: one acknowledged write per servo."""
         for dxl_id, q in zip(self.ids, q_rad, strict=True):
             pulse = rad_to_pulse(q) & 0xFFFFFFFF
-            result, error = self.packet.write4ByteTxRx(self.port, dxl_id, ADDR_GOAL_POSITION, pulse)
+            result, error = self._retry(
+                lambda i=dxl_id, p=pulse: self.packet.write4ByteTxRx(
+                    self.port, i, ADDR_GOAL_POSITION, p
+                )
+            )
             self._check(dxl_id, result, error, "goal position")
 
     def read_state(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -132,7 +158,7 @@ class DynamixelBus:
         group = sdk.GroupSyncRead(self.port, self.packet, ADDR_PRESENT_VELOCITY, 8)
         for dxl_id in self.ids:
             group.addParam(dxl_id)
-        result = group.txRxPacket()
+        result = self._retry(group.txRxPacket)
         if result != sdk.COMM_SUCCESS:
             self.comm_errors += 1
             raise BackendError(f"Dynamixel state read failed ({self.packet.getTxRxResult(result)})")

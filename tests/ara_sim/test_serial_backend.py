@@ -1,0 +1,111 @@
+"""The serial twin as a `Backend`: same outcomes as in-process, deterministic, safe on bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ara_sim.backends import make_backend
+from ara_sim.scenarios import RunOptions, all_scenarios
+from ara_sim.serial_backend import SerialTwinBackend
+from ara_sim.sim_backend import SimConfig
+from controllers.hardware import Backend, Command, CommandError, MagnetMode
+from scenes.fixtures import build_fixture
+
+# scenarios whose serial and in-process outcomes must agree (issue 6); those not registered yet
+# are skipped by name
+EQUIVALENT = ("drive-wall", "jump-perpendicular", "inspect-k")
+COVERAGE_TOL = 0.01
+
+
+def _registered(name: str) -> None:
+    if name not in all_scenarios():
+        pytest.skip(f"scenario {name!r} is not registered yet")
+
+
+def assert_same_outcome(sim: dict, serial: dict) -> None:
+    assert serial["success"] == sim["success"]
+    assert serial["falls"] == sim["falls"]
+    assert serial["safety_violations"] == sim["safety_violations"]
+    if "coverage" in sim:
+        assert abs(serial["coverage"] - sim["coverage"]) <= COVERAGE_TOL
+    if "distance_m" in sim:
+        assert abs(serial["distance_m"] - sim["distance_m"]) <= 0.005
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", EQUIVALENT)
+def test_serial_gives_the_in_process_outcome(name):
+    _registered(name)
+    scenario = all_scenarios()[name]
+    sim = scenario.run(RunOptions(seed=0, backend="sim"))
+    serial = scenario.run(RunOptions(seed=0, backend="serial"))
+    assert_same_outcome(sim, serial)
+
+
+@pytest.mark.slow
+def test_jump_random_batch_is_the_same_over_serial():
+    _registered("jump-random")
+    scenario = all_scenarios()["jump-random"]
+    sim = [scenario.run(RunOptions(seed=s, backend="sim")) for s in range(20)]
+    serial = [scenario.run(RunOptions(seed=s, backend="serial")) for s in range(20)]
+    assert [r["success"] for r in serial] == [r["success"] for r in sim]
+    for a, b in zip(sim, serial, strict=True):
+        assert_same_outcome(a, b)
+
+
+def _short_drive(backend, ticks: int = 60) -> np.ndarray:
+    backend.activate()
+    obs = backend.read()
+    for _ in range(ticks):
+        speed = 2.0 if obs.time_s < 0.6 else 0.0
+        backend.write(Command((speed,) * 4, None, (MagnetMode.UNTOUCHED,) * 2))
+        obs = backend.read()
+    state = backend.twin.robot_state()
+    backend.deactivate()
+    backend.close()
+    return state
+
+
+def test_serial_backend_is_a_backend_and_deterministic():
+    spec = build_fixture("wall", 0)
+    a = make_backend("serial", spec, SimConfig(seed=0))
+    assert isinstance(a, Backend)
+    b = make_backend("serial", spec, SimConfig(seed=0))
+    assert np.array_equal(_short_drive(a), _short_drive(b))
+
+
+def test_serial_observation_matches_the_physics():
+    backend = SerialTwinBackend(build_fixture("wall", 0), SimConfig(seed=0, gap_noise_m=0.0))
+    backend.configure()
+    try:
+        backend.activate()
+        q = (0.05, 0.1, -0.05, 0.0, 0.1, 0.0)
+        for _ in range(20):
+            backend.write(Command((0.0,) * 4, q, (MagnetMode.UNTOUCHED,) * 2))
+        obs = backend.read()
+        tw = backend.twin
+        truth_q = tw.data.qpos[tw.joint_qadr]
+        np.testing.assert_allclose(obs.joint_pos_rad, truth_q, atol=2 * np.pi / 4096)
+        assert obs.time_s == pytest.approx(tw.time_s)
+        assert obs.link_ok and not obs.faults
+        for k, foot in enumerate(obs.feet):
+            assert foot.gap_m == pytest.approx(tw.measured_gap(k), abs=1e-6)  # binary32
+            assert foot.magnet_mode is MagnetMode.UNTOUCHED
+    finally:
+        backend.close()
+
+
+def test_out_of_range_commands_never_reach_the_wire():
+    backend = SerialTwinBackend(build_fixture("wall", 0), SimConfig(seed=0))
+    backend.configure()
+    try:
+        backend.activate()
+        sent = len(backend.host.link.sent)
+        with pytest.raises(CommandError, match="joint2"):
+            backend.write(Command(joint_target_rad=(0.0, 2.5, 0.0, 0.0, 0.0, 0.0)))
+        with pytest.raises(CommandError, match="wheel"):
+            backend.write(Command(wheel_speed_rad_s=(20.0, 0.0, 0.0, 0.0)))
+        assert len(backend.host.link.sent) == sent and not backend.firmware.acted
+    finally:
+        backend.close()

@@ -23,6 +23,7 @@ import time
 from collections import Counter
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -241,26 +242,55 @@ def local_pool(workers: int) -> ProcessPoolExecutor:
     return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_warm_worker)
 
 
-def on_pool(pool: ProcessPoolExecutor, scenario: str,
-            todo: list[tuple[int, int]]) -> Iterator[dict]:
-    """Run trials (index, seed) on `pool`, yielding each result as it finishes."""
-    pending = {pool.submit(run_trial, scenario, i, s) for i, s in todo}
-    try:
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
-                yield future.result()
-    finally:
-        for future in pending:
-            future.cancel()
+def _died(scenario: str, index: int, seed: int) -> dict:
+    trial = {"success": False, "error": "worker process died (a crash in native code?)",
+             "index": index, "seed": seed, "scenario": scenario}
+    trial["failure_reason"] = failure_reason(trial)
+    return trial
+
+
+def on_pool(scenario: str, todo: list[tuple[int, int]], workers: int,
+            make_pool: Callable[[int], ProcessPoolExecutor] = local_pool,
+            first_pool: ProcessPoolExecutor | None = None) -> Iterator[dict]:
+    """Run trials (index, seed) on pools from `make_pool(size)` (the first may be given),
+    yielding each result as it finishes.
+
+    A trial whose worker process dies breaks its pool. The unfinished trials are then rerun:
+    those that may have been running (the first 2 * size + 1 in submission order) one at a
+    time, so the one that dies is found and reported as a failed trial, the rest in parallel
+    again. A trial is yielded once: only finished trials leave a pool."""
+    phases = [(list(todo), workers)]
+    while phases:
+        items, size = phases.pop(0)
+        order = {item: k for k, item in enumerate(items)}
+        pool = first_pool or make_pool(size)
+        first_pool = None
+        crashed = []
+        try:
+            futures = {pool.submit(run_trial, scenario, i, s): (i, s) for i, s in items}
+            pending = set(futures)
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        crashed.append(futures[future])
+                        continue
+                    yield result
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        crashed.sort(key=order.__getitem__)
+        if crashed and size == 1:  # one at a time, in order: the first unfinished one died
+            yield _died(scenario, *crashed[0])
+            phases[:0] = [(crashed[1:], 1)] if crashed[1:] else []
+        elif crashed:
+            suspects, rest = crashed[: 2 * size + 1], crashed[2 * size + 1 :]
+            phases[:0] = [(suspects, 1)] + ([(rest, workers)] if rest else [])
 
 
 def _local(config: BatchConfig, todo: list[tuple[int, int]], workers: int) -> Iterator[dict]:
-    pool = local_pool(workers)
-    try:
-        yield from on_pool(pool, config.scenario, todo)
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    yield from on_pool(config.scenario, todo, workers)
 
 
 def check_ray_address(address: str, timeout_s: float = 5.0) -> None:

@@ -32,7 +32,8 @@ def _timed_run(workers: int, scenario: str, todo: list[tuple[int, int]]) -> dict
         # one pause per worker, held long enough that each worker takes one: all are started
         wait([pool.submit(_pause, 0.3) for _ in range(workers)])
         start = time.perf_counter()
-        trials = sorted(on_pool(pool, scenario, todo), key=lambda t: t["index"])
+        trials = sorted(on_pool(scenario, todo, workers, first_pool=pool),
+                        key=lambda t: t["index"])
         end = time.perf_counter()
     finally:
         pool.shutdown(wait=True)

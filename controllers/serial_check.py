@@ -31,15 +31,17 @@ def main(argv: list[str] | None = None) -> int:
         link=LinkConfig(url=args.arduino, baud=args.baud, connect_timeout_s=args.connect_timeout),
         dynamixel_url=args.dynamixel,
     )
-    backend = RobotBackend(config)
+    backend = None
     try:
+        backend = RobotBackend(config)
         backend.configure()
         obs = backend.read()
     except BackendError as exc:
         sys.stderr.write(f"serial_check: error: {exc}\n")
         return EXIT_BAD_INPUT
     finally:
-        backend.close()
+        if backend is not None:
+            backend.close()
     gaps = ", ".join(f"{f.gap_m * 1000:.2f}" for f in obs.feet)
     modes = ", ".join(f.magnet_mode.value for f in obs.feet)
     sys.stdout.write(

@@ -9,6 +9,7 @@ becomes a `BackendError` with one readable line. Framing is not done here.
 from __future__ import annotations
 
 import errno
+import io
 import os
 import select
 
@@ -76,8 +77,8 @@ class SerialTransport:
         port = self.port
         try:
             fd = port.fileno()
-        except (AttributeError, NotImplementedError, serial.SerialException):
-            fd = None
+        except (AttributeError, io.UnsupportedOperation, serial.SerialException):
+            fd = None  # a URL port (loop://) without a file descriptor
         try:
             if fd is not None:
                 ready, _, _ = select.select([fd], [], [], max(timeout_s, 0.0))
@@ -87,7 +88,7 @@ class SerialTransport:
                 if not data:
                     raise PortClosed(f"serial port {self.url} hung up")
                 return data
-            port.timeout = timeout_s
+            port.timeout = max(timeout_s, 0.0)
             first = port.read(1)
             return first + port.read(port.in_waiting) if first else b""
         except OSError as exc:

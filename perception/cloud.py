@@ -152,7 +152,10 @@ def load_cloud(path: str | Path, frame: str = "camera") -> PointCloud:
     except CloudFileError:
         raise
     except Exception as exc:  # the libraries raise many types on truncated or garbage input
-        raise CloudFileError(f"cannot read {p}: {type(exc).__name__}: {exc}") from None
+        detail = " ".join(str(exc).split())  # one line, whatever the library said
+        if len(detail) > 160:
+            detail = detail[:157] + "..."
+        raise CloudFileError(f"cannot read {p}: {type(exc).__name__}: {detail}") from None
     try:
         return PointCloud.from_array(pts, frame)
     except InputError as exc:

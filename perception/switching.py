@@ -167,7 +167,8 @@ def _decide(cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig,
         plane = planes[target]
         inl = down.points[plane.inliers]
         b_s = slice_boundary(inl, cfg.alpha_s_m)
-        outline = outline_polygon(to_plane_2d(inl, plane.centroid, plane.normal), cfg.voxel_m)
+        xy = to_plane_2d(inl, plane.centroid, plane.normal)
+        outline = outline_polygon(xy, _outline_cell(xy, cfg.voxel_m))
         b_xy = to_plane_2d(b_s, plane.centroid, plane.normal) if len(b_s) else np.empty((0, 2))
         area = find_foot_placement(outline, b_xy, np.zeros(2), foot, cfg.area)
         if area.available:
@@ -195,6 +196,15 @@ def _decide(cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig,
     ]
     return SwitchDecision(True, area.available, height_ok, S, pose, planes, corridor, target,
                           height, tilt, n_in, len(down), b_s, outline, area, "; ".join(reasons))
+
+
+def _outline_cell(xy: np.ndarray, voxel_m: float) -> float:
+    """Raster cell of the outline: the voxel, or 1.5 x the point spacing of a sparser cloud."""
+    from scipy.spatial import cKDTree
+
+    sample = xy[:: max(1, len(xy) // 500)]
+    spacing = float(np.median(cKDTree(xy).query(sample, k=2)[0][:, 1]))
+    return voxel_m if spacing <= 1.5 * voxel_m else 1.5 * spacing
 
 
 def _tilt_deg(plane: Plane) -> float:

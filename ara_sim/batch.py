@@ -9,11 +9,15 @@ With an output directory the batch writes `batch.json` (scenario and seed, writt
 `trials.jsonl` (one JSON line per finished trial, appended as trials finish) and `summary.json`
 (written whole at the end). Run again with the same directory it loads the finished trials,
 drops a line cut short by an interruption, and runs only the missing ones: exactly N trials,
-none twice.
+none twice. One batch at a time writes a directory (a lock file, `.lock`, guards it).
+
+Ray runs `run_trial` on the cluster's workers unchanged: every node needs this project
+installed at the same version (a local Ray, started when no `--address` is given, has it).
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
 import os
@@ -177,6 +181,11 @@ class TrialStore:
             raise OutputError(f"cannot create --out {self.dir}: {exc.strerror}") from exc
         if not os.access(self.dir, os.W_OK):
             raise OutputError(f"cannot write --out {self.dir}: directory is not writable")
+        self._lock = (self.dir / ".lock").open("a")
+        try:
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise OutputError(f"another batch is writing --out {self.dir}") from None
         meta = {"scenario": config.scenario, "seed": config.seed}
         meta_path = self.dir / META_FILE
         if meta_path.exists():

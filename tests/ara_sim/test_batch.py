@@ -14,6 +14,7 @@ from scipy.stats import binomtest
 from ara_sim import ConfigError
 from ara_sim.batch import (
     BatchConfig,
+    TrialStore,
     comparable,
     run_batch,
     run_trial,
@@ -199,6 +200,10 @@ def test_unknown_scenario_and_bad_out_are_one_line(capsys, tmp_path):
     afile = tmp_path / "file"
     afile.write_text("x")
     assert_one_line_error(capsys, "batch", "drive-wall", "--trials", "1", "--out", str(afile))
+    busy = tmp_path / "busy"
+    holder = TrialStore(busy, BatchConfig("drive-wall", 1))  # a batch still writing there
+    assert_one_line_error(capsys, "batch", "drive-wall", "--trials", "1", "--out", str(busy))
+    del holder
     other = tmp_path / "other"
     other.mkdir()
     (other / "batch.json").write_text(json.dumps({"scenario": "drive-wall", "seed": 5}))

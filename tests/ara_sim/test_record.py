@@ -201,6 +201,26 @@ def test_k_recording_holds_every_layer(k_recording):
     _default_blueprint_has_3d_depth_and_time_series_views(k_recording)
 
 
+def test_inspect_k_recording_holds_every_layer(tmp_path):
+    """The issue's check on the real scenario, once `inspect-k` is registered."""
+    from ara_sim.scenarios import all_scenarios
+
+    if "inspect-k" not in all_scenarios():
+        pytest.skip("scenario inspect-k is not registered yet (the K-scene test above covers "
+                    "the layers from real perception and planner outputs)")
+    path = tmp_path / "inspect-k.rrd"
+    assert main(["run", "inspect-k", "--seed", "0", "--record", str(path), "--json"]) == 0
+    verify = subprocess.run([str(RERUN), "rrd", "verify", str(path)], capture_output=True,
+                            text=True, timeout=120)
+    assert verify.returncode == 0, verify.stderr
+    data = read_rrd(path)
+    present = {(entity, column.split(":")[0]) for entity, column in data}
+    # a run without safety events has nothing to log there
+    wanted = {e: a for e, a in LAYERS.items() if e != "events/safety"}
+    assert [(e, a) for e, a in wanted.items() if (e, a) not in present] == []
+    assert path.stat().st_size <= 50e6
+
+
 def test_sixty_seconds_stay_within_fifty_megabytes(tmp_path):
     """60 s of 50 Hz ticks, a frame every 0.5 s (a dozen rendered noisy frames in turn),
     perception every 6 s."""

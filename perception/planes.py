@@ -10,7 +10,8 @@ SACSegmentation with a fixed iteration count and took any plane it returned):
   beside it) loses to either face;
 - hypotheses are generated in batches and scored on a random subset first; only the best few
   are scored on the whole cloud (preemptive scoring, same plane, less work);
-- the winner is refit by least squares (SVD) on its inliers, twice;
+- the winner is refit by least squares (smallest eigenvector of the scatter) on its inliers,
+  twice;
 - a plane is reported only if it has at least `min_inliers` points and `min_fraction` of the
   cloud, and if its inliers hug it (RMS distance <= `max_rms_ratio` * threshold). Points spread
   uniformly through the inlier band, as in clutter, have an RMS of threshold / sqrt(3), so
@@ -36,7 +37,7 @@ class RansacConfig:
     max_iterations: int = 1000
     batch: int = 64
     score_subset: int = 600
-    finalists: int = 4
+    finalists: int = 2
     min_inliers: int = 50
     min_fraction: float = 0.05
     max_rms_ratio: float = 0.4
@@ -75,10 +76,11 @@ def fit_plane_lsq(points: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
     if pts.shape[0] < 3:
         raise InputError(f"a plane needs at least 3 points, got {pts.shape[0]}")
     centroid = pts.mean(axis=0)
-    _, s, vt = np.linalg.svd(pts - centroid, full_matrices=False)
-    if s[1] <= 1e-9 * max(s[0], 1e-12):
+    centred = pts - centroid
+    evals, evecs = np.linalg.eigh(centred.T @ centred)  # ascending: the normal comes first
+    if evals[1] <= 1e-12 * max(evals[2], 1e-24):
         raise InputError("points are collinear (or coincident): no unique plane")
-    normal = vt[2]
+    normal = evecs[:, 0]
     return normal, float(normal @ centroid), centroid
 
 

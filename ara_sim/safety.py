@@ -7,6 +7,7 @@ checks what actually happened in the physics, so a controller bug cannot hide fr
 - `wheels_moving_outside_mobile`: a wheel speed commanded while an array is not untouched;
 - `joint_target_out_of_limits`: a commanded joint target outside the joint's range;
 - `wheel_off_steel`: a wheel touching anything that is not steel;
+- `physics_unstable`: MuJoCo had to reset an unstable state (also counted as a fall);
 - a *fall*: for longer than `fall_after_s` either no robot geom touches steel and no array has
   steel within its magnets' reach (detached), or the robot's root moves faster than
   `fall_speed_m_s` (sliding or dropping: no commanded motion is that fast). Counted once per
@@ -18,6 +19,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 
 from controllers.hardware import Command, MagnetMode
@@ -42,6 +44,7 @@ class SafetyMonitor:
     _fallen: bool = False
 
     def __post_init__(self) -> None:
+        self._resets = 0
         m = self.twin.model
         prefix = "ara/"
         self.robot_geom = np.zeros(m.ngeom, dtype=bool)
@@ -76,6 +79,12 @@ class SafetyMonitor:
                 self._violate("joint_target_out_of_limits", str(np.round(q, 3).tolist()))
 
         d = tw.data
+        resets = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+        if resets > self._resets:  # MuJoCo reset an unstable state: the run is void
+            self._resets = resets
+            self._violate("physics_unstable")
+            self.falls += 1
+            self.events.append(SafetyEvent(tw.time_s, "fall", "physics became unstable"))
         n = d.ncon
         g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
         active = d.contact.efc_address[:n] >= 0

@@ -56,25 +56,38 @@ class ArmIK:
         self.configuration = mink.Configuration(model)
         self.tasks = {
             Foot.FRONT: mink.FrameTask(
-                "rear_foot", "body", position_cost=cfg.position_cost,
-                orientation_cost=cfg.orientation_cost, gain=cfg.gain, lm_damping=cfg.lm_damping,
+                "rear_foot",
+                "body",
+                position_cost=cfg.position_cost,
+                orientation_cost=cfg.orientation_cost,
+                gain=cfg.gain,
+                lm_damping=cfg.lm_damping,
             ),
             Foot.REAR: mink.RelativeFrameTask(
-                "front_foot", "body", "rear_foot", "body", position_cost=cfg.position_cost,
-                orientation_cost=cfg.orientation_cost, gain=cfg.gain, lm_damping=cfg.lm_damping,
+                "front_foot",
+                "body",
+                "rear_foot",
+                "body",
+                position_cost=cfg.position_cost,
+                orientation_cost=cfg.orientation_cost,
+                gain=cfg.gain,
+                lm_damping=cfg.lm_damping,
             ),
         }
         self.posture = mink.PostureTask(model, cost=cfg.posture_cost)
         self.posture.set_target(home_arm())
-        position_limit = mink.ConfigurationLimit(model, min_distance_from_limits=cfg.limit_margin_rad)
+        position_limit = mink.ConfigurationLimit(
+            model, min_distance_from_limits=cfg.limit_margin_rad
+        )
         self.limits = [
             position_limit,
             mink.VelocityLimit(model, {j: cfg.max_speed_rad_s for j in JOINTS}),
         ]
         self._offline_limits = [position_limit]
 
-    def step(self, q: np.ndarray, base: Foot, target: np.ndarray, dt: float,
-             limits: list | None = None) -> np.ndarray:
+    def step(
+        self, q: np.ndarray, base: Foot, target: np.ndarray, dt: float, limits: list | None = None
+    ) -> np.ndarray:
         """Joint targets one tick `dt` [s] ahead, moving the swing foot toward `target`.
 
         `target` is the swing foot's desired pose in the base foot frame, (4, 4).
@@ -84,14 +97,22 @@ class ArmIK:
         task = self.tasks[base]
         task.set_target(mink.SE3.from_matrix(target))
         velocity = mink.solve_ik(
-            self.configuration, [task, self.posture], dt, self.config.solver,
+            self.configuration,
+            [task, self.posture],
+            dt,
+            self.config.solver,
             limits=self.limits if limits is None else limits,
         )
         return q + velocity * dt
 
     def reach(
-        self, q0: np.ndarray, base: Foot, target: np.ndarray, iterations: int = 120,
-        tolerance_m: float = 0.004, tolerance_rad: float = 0.03,
+        self,
+        q0: np.ndarray,
+        base: Foot,
+        target: np.ndarray,
+        iterations: int = 120,
+        tolerance_m: float = 0.004,
+        tolerance_rad: float = 0.03,
     ) -> ReachResult:
         """Run the IK to convergence from q0; reachable if it ends within the tolerances."""
         q = np.asarray(q0, float).copy()

@@ -31,12 +31,13 @@ T, U, R = MagnetMode.TOUCHED, MagnetMode.UNTOUCHED, MagnetMode.RELEASED
 @dataclass(frozen=True)
 class JumpConfig:
     confirm_force_n: float = 300.0
-    confirm_gap_m: float = 0.0012
-    contact_gap_m: float = 0.0015
+    confirm_gap_m: float = 0.0025
+    contact_gap_m: float = 0.002
     confirm_timeout_s: float = 2.0
     release_wait_s: float = 0.7
     lift_m: float = 0.06
     approach_m: float = 0.05
+    clearance_m: float = 0.09  # the transfer ends this far out along the target's normal
     cart_speed_m_s: float = 0.12
     rot_speed_rad_s: float = 0.45
     descend_speed_m_s: float = 0.03
@@ -52,6 +53,7 @@ class Phase(enum.Enum):
     RELEASE = "release"
     LIFT = "lift"
     TRANSFER = "transfer"
+    APPROACH = "approach"
     DESCEND = "descend"
     CONFIRM = "confirm"
     MOBILE = "mobile"
@@ -90,8 +92,14 @@ def _offset(pose: np.ndarray, along_z: float) -> np.ndarray:
 class InchwormJump:
     """Runs one jump plan; `done`, `succeeded`, `aborted` and `events` report the outcome."""
 
-    def __init__(self, plan: JumpPlan, control_period_s: float, ik: ArmIK | None = None,
-                 config: JumpConfig | None = None, geometry: RobotGeometry | None = None):
+    def __init__(
+        self,
+        plan: JumpPlan,
+        control_period_s: float,
+        ik: ArmIK | None = None,
+        config: JumpConfig | None = None,
+        geometry: RobotGeometry | None = None,
+    ):
         self.plan = plan
         self.dt = control_period_s
         self.ik = ik or ArmIK()
@@ -137,13 +145,18 @@ class InchwormJump:
         return obs.time_s - (self._t0 if self._t0 is not None else obs.time_s)
 
     def _cmd(self, q: np.ndarray | None = None) -> Command:
-        return Command(joint_target_rad=None if q is None else tuple(q),
-                       magnet_modes=(self.modes[0], self.modes[1]))
+        return Command(
+            joint_target_rad=None if q is None else tuple(q),
+            magnet_modes=(self.modes[0], self.modes[1]),
+        )
 
     def adhered(self, obs: Observation, foot: Foot) -> bool:
         f = obs.feet[foot]
-        return (f.magnet_mode is T and f.gap_m <= self.cfg.confirm_gap_m
-                and f.contact_force_n >= self.cfg.confirm_force_n)
+        return (
+            f.magnet_mode is T
+            and f.gap_m <= self.cfg.confirm_gap_m
+            and f.contact_force_n >= self.cfg.confirm_force_n
+        )
 
     def _swing_in_base(self, q: np.ndarray) -> np.ndarray:
         return self.kin.swing_in_base(q, self.swing.other)
@@ -204,17 +217,27 @@ class InchwormJump:
         if p is Phase.LIFT:
             if self._track(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
                 self._enter(Phase.TRANSFER, obs)
-                above = _offset(self._target_in_base(self.step.target), cfg.approach_m)
-                self._start_segment(above, obs)
+                clear = _offset(self._target_in_base(self.step.target), cfg.clearance_m)
+                self._start_segment(clear, obs)
             return self._cmd(self._q)
         if p is Phase.TRANSFER:
+            if self._track(obs):
+                self._enter(Phase.APPROACH, obs)
+                above = _offset(self._target_in_base(self.step.target), cfg.approach_m)
+                self._start_segment(above, obs)
+            elif self._elapsed(obs) > cfg.segment_timeout_s:
+                self._abort(obs, "could not reach the transfer pose")
+            return self._cmd(self._q)
+        if p is Phase.APPROACH:
             if self._track(obs):
                 self._enter(Phase.DESCEND, obs)
                 self.modes[self.swing] = T  # array out first: it meets the steel before wheels
                 goal = _offset(self._target_in_base(self.step.target), -cfg.descend_overshoot_m)
                 self._start_segment(goal, obs)
-                self._segment = (*self._segment[:2], (cfg.approach_m + cfg.descend_overshoot_m)
-                                 / cfg.descend_speed_m_s)
+                self._segment = (
+                    *self._segment[:2],
+                    (cfg.approach_m + cfg.descend_overshoot_m) / cfg.descend_speed_m_s,
+                )
             elif self._elapsed(obs) > cfg.segment_timeout_s:
                 self._abort(obs, "could not reach the approach pose")
             return self._cmd(self._q)
@@ -247,7 +270,9 @@ class InchwormJump:
         swing = self.swing
         self.pose[swing] = self.pose[swing.other] @ self.kin.swing_in_base(q, swing.other)
         self._q = q
-        self.events.append((obs.time_s, f"step {self.step_index + 1} landed ({swing.name.lower()})"))
+        self.events.append(
+            (obs.time_s, f"step {self.step_index + 1} landed ({swing.name.lower()})")
+        )
         if self._returning:
             self._enter(Phase.DONE, obs, "returned after abort")
             return
@@ -264,8 +289,10 @@ class InchwormJump:
                 self._return_stage = 1
                 self.modes[self.swing] = T
                 self._start_segment(_offset(self._lift_off, -cfg.descend_overshoot_m), obs)
-                self._segment = (*self._segment[:2], (cfg.approach_m + cfg.descend_overshoot_m)
-                                 / cfg.descend_speed_m_s)
+                self._segment = (
+                    *self._segment[:2],
+                    (cfg.approach_m + cfg.descend_overshoot_m) / cfg.descend_speed_m_s,
+                )
             return self._cmd(self._q)
         if self._return_stage == 1:
             if obs.feet[self.swing].gap_m <= cfg.contact_gap_m or self._track(obs):

@@ -16,8 +16,14 @@ import numpy as np
 
 MODEL_PATH = Path(__file__).resolve().parents[1] / "models" / "ara.xml"
 JOINTS = tuple(f"joint{i}" for i in range(1, 7))
-_RIGID = ("front_left_wheel", "front_right_wheel", "rear_left_wheel", "rear_right_wheel",
-          "front_lift", "rear_lift")
+_RIGID = (
+    "front_left_wheel",
+    "front_right_wheel",
+    "rear_left_wheel",
+    "rear_right_wheel",
+    "front_lift",
+    "rear_lift",
+)
 
 
 class Foot(enum.IntEnum):
@@ -88,4 +94,6 @@ class ArmKinematics:
         return t if base is Foot.FRONT else invert(t)
 
     def within_limits(self, q: np.ndarray, margin: float = 0.0) -> bool:
-        return bool(np.all(q >= self.range[:, 0] + margin) and np.all(q <= self.range[:, 1] - margin))
+        return bool(
+            np.all(q >= self.range[:, 0] + margin) and np.all(q <= self.range[:, 1] - margin)
+        )

@@ -59,10 +59,10 @@
       <body name="camera_mount" pos="0.1 0 0.33">
         <inertial pos="0 0 0" mass="0.2" diaginertia="0.0004 0.0001 0.0004"/>
         <geom name="xtion_visual" class="visual" size="0.018 0.09 0.02" rgba="0.1 0.1 0.1 1"/>
-        <!-- ASUS Xtion Pro Live: 58 x 45 deg, 640 x 480; looks forward, pitched 35 deg down -->
+        <!-- ASUS Xtion Pro Live: 58 x 45 deg, 640 x 480; looks forward, pitched 30 deg down -->
         <camera name="xtion" mode="fixed" fovy="45" resolution="640 480"
-                xyaxes="0 -1 0 0.5736 0 0.8192"/>
-        <site name="xtion_optical" pos="0 0 0" xyaxes="0 -1 0 -0.5736 0 -0.8192"/>
+                xyaxes="0 -1 0 0.5 0 0.866025"/>
+        <site name="xtion_optical" pos="0 0 0" xyaxes="0 -1 0 -0.5 0 -0.866025"/>
       </body>
       <body name="front_left_wheel" pos="0 0.08 0.03">
         <inertial pos="0 0 0" mass="0.1" diaginertia="0.00003 0.000045 0.00003"/>

@@ -60,7 +60,9 @@ class Surface:
         c = pose[:3, 3]
         ex, ey = pose[:3, 0], pose[:3, 1]
         hl, hw = FOOT_LENGTH_M / 2 + margin_m, FOOT_WIDTH_M / 2 + margin_m
-        corners = [c + sx * hl * ex + sy * hw * ey for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+        corners = [
+            c + sx * hl * ex + sy * hw * ey for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+        ]
         rect = Polygon(to_plane_2d(np.array(corners), self.origin, self.normal))
         return bool(self.outline.contains(rect))
 
@@ -96,6 +98,7 @@ class JumpConfig:
     max_drive_m: float = 1.5
     margin_m: float = 0.01
     search_step_m: float = 0.02
+    coarse_step_m: float = 0.05  # candidate spacing of the cross-gait search (IK-checked)
     max_steps: int = 8
     corner_gap_m: float = 0.12
     blind_zone_m: float = 0.45  # ahead of the front foot the camera sees nothing this close
@@ -117,7 +120,10 @@ def foot_pose(position: np.ndarray, x_axis: np.ndarray, normal: np.ndarray) -> n
 
 
 def surfaces_from_cloud(
-    points: np.ndarray, camera_to_base: np.ndarray, seed: int = 0, voxel_m: float = 0.01,
+    points: np.ndarray,
+    camera_to_base: np.ndarray,
+    seed: int = 0,
+    voxel_m: float = 0.01,
     ransac: RansacConfig | None = None,
     intrinsics: tuple[float, float, float, float] | None = None,
 ) -> list[Surface]:
@@ -134,24 +140,43 @@ def surfaces_from_cloud(
     pts = cloud.points
     cfg = ransac or RansacConfig(distance_threshold_m=0.005, min_fraction=0.03, max_planes=4)
     out = []
+    taken = np.zeros(len(pts), dtype=bool)
+    rng_m = np.linalg.norm(pts - camera_position, axis=1)
+    # the sensor's noise and disparity steps grow with range squared (ara_sim.xtion's model:
+    # about 1.4 mm + 2.9 mm at 1 m): far points of a plane stray beyond the RANSAC band
+    tolerance = np.maximum(cfg.distance_threshold_m, 0.0045 * rng_m**2 + 0.002)
     for plane in detect_planes(pts, cfg, seed=seed):
         n = plane.normal / np.linalg.norm(plane.normal)
         if n @ (camera_position - plane.centroid) < 0:
             n = -n
-        inl = pts[plane.inliers]
+        near = (np.abs((pts - plane.centroid) @ n) < tolerance) & ~taken
+        near[plane.inliers] = True
+        taken |= near
+        inl = pts[near]
         outline = outline_polygon(to_plane_2d(inl, plane.centroid, n), voxel_m, fill_neighbours=4)
-        if not outline.is_empty:
-            outline = max(getattr(outline, "geoms", [outline]), key=lambda g: g.area)
+        if outline.is_empty:
+            continue
+        # one plane may hold several separate pieces of steel (two flanges across a gap)
+        xy = to_plane_2d(inl, plane.centroid, n)
+        for piece in getattr(outline, "geoms", [outline]):
+            if piece.area < 0.005:
+                continue
+            mine = shapely.contains_xy(piece.buffer(voxel_m), xy[:, 0], xy[:, 1])
             opening = None
-            if intrinsics is not None:
-                opening = _open_direction(inl, n, camera_to_base, intrinsics)
-            out.append(Surface(n, plane.centroid.copy(), outline, len(inl), opening))
+            if intrinsics is not None and mine.sum() >= 3:
+                opening = _open_direction(inl[mine], n, camera_to_base, intrinsics)
+            out.append(Surface(n, plane.centroid.copy(), piece, int(mine.sum()), opening))
     return out
 
 
-def _open_direction(inliers: np.ndarray, normal: np.ndarray, camera_to_base: np.ndarray,
-                    intrinsics: tuple[float, float, float, float], edge_px: float = 6.0,
-                    min_range_m: float = 0.45) -> np.ndarray | None:
+def _open_direction(
+    inliers: np.ndarray,
+    normal: np.ndarray,
+    camera_to_base: np.ndarray,
+    intrinsics: tuple[float, float, float, float],
+    edge_px: float = 6.0,
+    min_range_m: float = 0.45,
+) -> np.ndarray | None:
     """In-plane direction toward the image's top if the surface is cut off there: by the
     image's top edge, or by the sensor's minimum range (too close to be seen)."""
     fx, fy, cx, cy = intrinsics
@@ -167,12 +192,26 @@ def _open_direction(inliers: np.ndarray, normal: np.ndarray, camera_to_base: np.
     return d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-6 else None
 
 
-def split_base(surfaces: list[Surface], tol_m: float = 0.02) -> tuple[Surface | None, list[Surface]]:
-    """The surface the robot stands on (level, through z = 0) and the others."""
-    for k, s in enumerate(surfaces):
-        if s.normal[2] > np.cos(np.radians(10)) and abs(s.origin[2]) < tol_m:
-            return s, surfaces[:k] + surfaces[k + 1 :]
-    return None, surfaces
+def split_base(surfaces: list[Surface], tol_m: float = 0.02) -> tuple[Surface, list[Surface]]:
+    """The surface the robot stands on and the others.
+
+    The base is the level surface through z = 0 that comes nearest the robot; a same-height
+    surface farther ahead (across a gap) stays a candidate target. If the camera sees no such
+    surface, the base is known only under the robot's own feet.
+    """
+    level = [
+        k
+        for k, s in enumerate(surfaces)
+        if s.normal[2] > np.cos(np.radians(10)) and abs(s.origin[2]) < tol_m
+    ]
+    if level:
+
+        def reach_back(k: int) -> float:
+            return float(surfaces[k].outline.distance(shapely.Point(surfaces[k].uv(np.zeros(3)))))
+
+        k = min(level, key=reach_back)
+        return surfaces[k], surfaces[:k] + surfaces[k + 1 :]
+    return Surface(np.array([0.0, 0.0, 1.0]), np.zeros(3), Polygon(), 0), list(surfaces)
 
 
 def mobile_rear(front: np.ndarray, spacing: float) -> np.ndarray:
@@ -194,13 +233,19 @@ def _world_x(surface: Surface, region) -> np.ndarray:
 
 
 def _strip(base: Surface, x0: float, x1: float, half_width: float) -> Polygon:
-    corners = np.array([[x0, -half_width, 0.0], [x1, -half_width, 0.0], [x1, half_width, 0.0],
-                        [x0, half_width, 0.0]])
+    corners = np.array(
+        [
+            [x0, -half_width, 0.0],
+            [x1, -half_width, 0.0],
+            [x1, half_width, 0.0],
+            [x0, half_width, 0.0],
+        ]
+    )
     return Polygon(to_plane_2d(corners, base.origin, base.normal))
 
 
-def _max_drive(base: Surface, target: Surface, cfg: JumpConfig) -> float:
-    """How far the robot can drive straight ahead with both feet on the base surface.
+def known_base(base: Surface, target: Surface, cfg: JumpConfig) -> Surface:
+    """The base surface as far as the robot knows it.
 
     The camera does not see the steel under the robot; the robot stands on it, so the strip it
     covers counts as base surface. Where the base runs into a rising target (a corner), the
@@ -218,24 +263,30 @@ def _max_drive(base: Surface, target: Surface, cfg: JumpConfig) -> float:
         known = known.union(_strip(base, hl - 0.01, first + 0.01, hw))
     n = target.normal
     if abs(n[0]) > 1e-6 and target.angle_to(base) >= cfg.cross_angle_deg:
-        x_corner = float(target.origin[0] + (n[1] * target.origin[1] + n[2] * target.origin[2]) / n[0])
+        x_corner = float(
+            target.origin[0] + (n[1] * target.origin[1] + n[2] * target.origin[2]) / n[0]
+        )
         path = known.intersection(_strip(base, 0.0, 5.0, hw))
         seen_end = float(_world_x(base, path).max()) if not path.is_empty else 0.0
         if 0.0 < x_corner - seen_end < cfg.corner_gap_m:
             known = known.union(_strip(base, seen_end - 0.01, x_corner - 0.005, hw))
-    known = known.buffer(0)
-    seen = Surface(base.normal, base.origin, known, base.n_points)
+    return Surface(base.normal, base.origin, known.buffer(0), base.n_points)
+
+
+def _max_drive(base: Surface, cfg: JumpConfig) -> float:
+    """How far the robot can drive straight ahead with both feet on the (known) base."""
     d = 0.0
     while d + cfg.search_step_m <= cfg.max_drive_m:
         front, _ = robot_at(d + cfg.search_step_m, cfg.spacing_m)
-        if not seen.foot_fits(front, cfg.margin_m):
+        if not base.foot_fits(front, cfg.margin_m):
             break
         d += cfg.search_step_m
     return d
 
 
-def plan_jump(base: Surface, target: Surface, reach: Reach, config: JumpConfig | None = None
-              ) -> JumpPlan | Refusal:
+def plan_jump(
+    base: Surface, target: Surface, reach: Reach, config: JumpConfig | None = None
+) -> JumpPlan | Refusal:
     """A step sequence from the base surface onto `target`, or the reason there is none."""
     cfg = config or JumpConfig()
     cross = target.angle_to(base) >= cfg.cross_angle_deg
@@ -245,7 +296,8 @@ def plan_jump(base: Surface, target: Surface, reach: Reach, config: JumpConfig |
             target = extended(target, a, cfg.assume_beyond_view_m)
     if not _fits_somewhere(target, cfg):
         return Refusal("target too small: no foot placement fits on it (Algorithm 2)")
-    d_max = _max_drive(base, target, cfg)
+    base = known_base(base, target, cfg)
+    d_max = _max_drive(base, cfg)
     if cross:
         return _plan_cross(base, target, reach, d_max, cfg)
     return _plan_walk(base, target, reach, d_max, cfg)
@@ -259,7 +311,10 @@ def _fits_somewhere(target: Surface, cfg: JumpConfig) -> bool:
     mrr = shapely.minimum_rotated_rectangle(target.outline)
     xy = np.asarray(mrr.exterior.coords)[:4]
     sides = sorted(np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1))
-    return sides[0] >= FOOT_WIDTH_M + 2 * cfg.margin_m and sides[-1] >= FOOT_LENGTH_M + 2 * cfg.margin_m
+    return (
+        sides[0] >= FOOT_WIDTH_M + 2 * cfg.margin_m
+        and sides[-1] >= FOOT_LENGTH_M + 2 * cfg.margin_m
+    )
 
 
 def _ascent(base: Surface, target: Surface) -> np.ndarray:
@@ -268,7 +323,9 @@ def _ascent(base: Surface, target: Surface) -> np.ndarray:
     return a / np.linalg.norm(a)
 
 
-def _line_point(target: Surface, along: np.ndarray, s: float, lateral_ref: np.ndarray) -> np.ndarray:
+def _line_point(
+    target: Surface, along: np.ndarray, s: float, lateral_ref: np.ndarray
+) -> np.ndarray:
     """Point on the target plane in the robot's vertical mid-plane (y = 0), `s` along `along`."""
     p0 = target.project(lateral_ref)
     p = p0 + s * along
@@ -283,14 +340,18 @@ def extended(target: Surface, direction: np.ndarray, length_m: float) -> Surface
     """The target assumed to continue `length_m` beyond view along an in-plane `direction`."""
     u, v = plane_basis(target.normal)
     shift = np.array([direction @ u, direction @ v])
-    pieces = [shapely.affinity.translate(target.outline, *(shift * k * 0.05))
-              for k in range(int(length_m / 0.05) + 1)]
-    return Surface(target.normal, target.origin, shapely.union_all(pieces).buffer(0),
-                   target.n_points, None)
+    pieces = [
+        shapely.affinity.translate(target.outline, *(shift * k * 0.05))
+        for k in range(int(length_m / 0.05) + 1)
+    ]
+    return Surface(
+        target.normal, target.origin, shapely.union_all(pieces).buffer(0), target.n_points, None
+    )
 
 
-def _plan_cross(base: Surface, target: Surface, reach: Reach, d_max: float, cfg: JumpConfig
-                ) -> JumpPlan | Refusal:
+def _plan_cross(
+    base: Surface, target: Surface, reach: Reach, d_max: float, cfg: JumpConfig
+) -> JumpPlan | Refusal:
     """Front foot onto the target, rear foot below it, then the front up to the mobile spacing.
 
     With level feet the arm spans 0.5 m, but onto a steep surface the rear foot cannot follow
@@ -309,10 +370,12 @@ def _plan_cross(base: Surface, target: Surface, reach: Reach, d_max: float, cfg:
         return pose if target.foot_fits(pose, cfg.margin_m) else None
 
     if on_target(lowest) is None and on_target(lowest + cfg.spacing_m) is None:
-        room = [on_target(x) is not None for x in np.arange(lowest, lowest + cfg.spacing_m + 0.01, 0.02)]
+        room = [
+            on_target(x) is not None for x in np.arange(lowest, lowest + cfg.spacing_m + 0.01, 0.02)
+        ]
         if not any(room):
             return Refusal("target too small: no foot placement fits on it (Algorithm 2)")
-    step = cfg.search_step_m
+    step = cfg.coarse_step_m
     for s_f in np.arange(lowest + cfg.min_separation_m, lowest + 1.0, step):
         front_t = on_target(float(s_f))
         if front_t is None:
@@ -339,63 +402,143 @@ def _plan_cross(base: Surface, target: Surface, reach: Reach, d_max: float, cfg:
     return Refusal("target out of reach from every convenient pose")
 
 
-def _plan_walk(base: Surface, target: Surface, reach: Reach, d_max: float, cfg: JumpConfig
-               ) -> JumpPlan | Refusal:
+def _plan_walk(
+    base: Surface, target: Surface, reach: Reach, d_max: float, cfg: JumpConfig
+) -> JumpPlan | Refusal:
+    """Feet one at a time across an edge, a step or a gap between near-parallel surfaces.
+
+    With level feet the arm spans 0.5 m between foot centres, so to reach across an edge the
+    rear foot first gathers close to the front foot (behind it, or beside it where the surface
+    is wide enough: beside gives the longest reach), the front foot lands on the target, the
+    rear follows (behind or beside), and a last step re-forms the mobile configuration. Each
+    stage tries a few candidate placements, nearest first, and backtracks; every candidate is a
+    whole foot on steel, clear of the other foot, and reachable by the IK.
+    """
     heading = np.array([1.0, 0.0, 0.0])
     surfaces = (base, target)
+    side = FOOT_WIDTH_M + 0.015  # beside: centres this far apart across the heading
 
-    def pose_on(k: int, x: float) -> np.ndarray | None:
+    def pose_on(k: int, x: float, y: float) -> np.ndarray | None:
         s = surfaces[k]
         n = s.normal
-        # the point of surface k on the robot's centre line at forward coordinate x
         if abs(n[2]) < 1e-6:
             return None
-        z = s.origin[2] - (n[0] * (x - s.origin[0]) + n[1] * (0.0 - s.origin[1])) / n[2]
-        p = foot_pose(np.array([x, 0.0, z]), heading, n)
+        z = s.origin[2] - (n[0] * (x - s.origin[0]) + n[1] * (y - s.origin[1])) / n[2]
+        p = foot_pose(np.array([x, y, z]), heading, n)
         return p if s.foot_fits(p, cfg.margin_m) else None
 
-    front, rear = robot_at(d_max, cfg.spacing_m)
-    where = {"front": 0, "rear": 0}
-    poses = {"front": front, "rear": rear}
-    steps: list[Step] = []
-    dx = cfg.search_step_m
-    for _ in range(cfg.max_steps):
-        if where["front"] == 1 and where["rear"] == 1:
-            gap = poses["front"][0, 3] - poses["rear"][0, 3]
-            if abs(gap - cfg.spacing_m) < 1e-6:
-                return JumpPlan("walk", d_max, tuple(steps), target)
-            p = pose_on(1, poses["rear"][0, 3] + cfg.spacing_m)
-            if p is None or not reach("front", poses["rear"], p):
-                return Refusal("target too short to re-form the mobile configuration")
-            steps.append(Step("front", p, 1))
-            poses["front"] = p
+    def clear(a: np.ndarray, b: np.ndarray) -> bool:
+        d = np.abs(a[:3, 3] - b[:3, 3])
+        return d[0] >= FOOT_LENGTH_M + 0.02 or d[1] >= FOOT_WIDTH_M + 0.02
+
+    front0, rear0 = robot_at(d_max, cfg.spacing_m)
+    xf, yf = front0[0, 3], front0[1, 3]
+    # where the target starts along the path
+    xs = np.arange(xf, xf + 1.2, 0.01)
+    on_t = [x for x in xs if pose_on(1, float(x), yf) is not None]
+    if not on_t:
+        return Refusal("target out of reach: no foot placement on it ahead of the robot")
+    x_near = on_t[0]
+    gathers = (
+        [None]
+        + [(xf - dx, yf + sy * side) for dx in (0.0, 0.05, 0.1) for sy in (1, -1)]
+        + [(xf - s_, yf) for s_ in (cfg.min_separation_m, cfg.min_separation_m + 0.05)]
+    )
+    for g in gathers:
+        steps: list[Step] = []
+        rear = rear0
+        if g is not None:
+            rear = pose_on(0, *g)
+            if rear is None or not clear(rear, front0) or not reach("rear", front0, rear):
+                continue
+            steps.append(Step("rear", rear, 0))
+        for x1 in np.arange(x_near, x_near + 0.35, 0.05):
+            front1 = pose_on(1, float(x1), yf)
+            if front1 is None or not clear(front1, rear) or not reach("front", rear, front1):
+                continue
+            for rear1 in _rear_options(pose_on, front1, side, cfg):
+                if not clear(rear1, front1) or not reach("rear", front1, rear1):
+                    continue
+                tail = _align(pose_on, reach, front1, rear1, cfg)
+                if tail is None:
+                    continue
+                plan = [*steps, Step("front", front1, 1), Step("rear", rear1, 1), *tail]
+                return JumpPlan("walk", d_max, tuple(plan), target)
+    return Refusal("target out of reach: no sequence of foot steps gets both feet onto it")
+
+
+def _rear_options(pose_on, front: np.ndarray, side: float, cfg: JumpConfig):
+    xf, yf = front[0, 3], front[1, 3]
+    for s_ in np.arange(cfg.spacing_m, cfg.min_separation_m - 1e-9, -0.05):
+        p = pose_on(1, xf - float(s_), yf)
+        if p is not None:
+            yield p
+    for dx in (0.0, 0.05, 0.1):
+        for sy in (1, -1):
+            p = pose_on(1, xf - dx, yf + sy * side)
+            if p is not None:
+                yield p
+
+
+def _align(
+    pose_on, reach: Reach, front: np.ndarray, rear: np.ndarray, cfg: JumpConfig
+) -> list[Step] | None:
+    """One or two steps that end with the rear foot `spacing_m` straight behind the front."""
+    sp = cfg.spacing_m
+    xf, yf, xr, yr = front[0, 3], front[1, 3], rear[0, 3], rear[1, 3]
+    if abs(xf - xr - sp) < 1e-6 and abs(yf - yr) < 1e-6:
+        return []
+    ahead = pose_on(1, xr + sp, yr)
+    if ahead is not None and reach("front", rear, ahead):
+        return [Step("front", ahead, 1)]
+    behind = pose_on(1, xf - sp, yf)
+    if behind is not None and reach("rear", front, behind):
+        return [Step("rear", behind, 1)]
+    # front to a new spot in line with the rear, then the rear to 0.5 m behind it
+    for x2 in np.arange(xr + sp - 0.05, xr + cfg.min_separation_m - 1e-9, -0.05):
+        f2 = pose_on(1, float(x2), yr)
+        r2 = pose_on(1, float(x2) - sp, yr)
+        if f2 is None or r2 is None:
             continue
-        # move the front as far as it can go onto the target, else gather the rear behind it
-        moved = False
-        xr = poses["rear"][0, 3]
-        for x in np.arange(xr + cfg.spacing_m, xr + cfg.min_separation_m, -dx):
-            p = pose_on(1, float(x))
-            if p is not None and float(x) > poses["front"][0, 3] and reach("front", poses["rear"], p):
-                steps.append(Step("front", p, 1))
-                poses["front"], where["front"] = p, 1
-                moved = True
-                break
-        if moved:
+        if reach("front", rear, f2) and reach("rear", f2, r2):
+            return [Step("front", f2, 1), Step("rear", r2, 1)]
+    return None
+
+
+def choose_target(
+    others: list[Surface], path_half_width_m: float = 0.3, max_height_m: float = 0.2
+) -> Surface | None:
+    """The surface to jump to: the nearest one ahead on the robot's path, within reach height.
+
+    Candidates must have steel ahead of the robot (x > 0) inside the strip |y| <= half width
+    and come within `max_height_m` of the base plane there; the nearest along x wins.
+    """
+    best, best_x = None, np.inf
+    path = Polygon(
+        [
+            (0.0, -path_half_width_m),
+            (5.0, -path_half_width_m),
+            (5.0, path_half_width_m),
+            (0.0, path_half_width_m),
+        ]
+    )
+    for s in others:
+        u, v = plane_basis(s.normal)
+        ring = np.asarray(s.outline.exterior.coords)
+        pts = s.origin + ring[:, :1] * u + ring[:, 1:2] * v
+        on_path = Polygon(pts[:, :2]) if s.normal[2] > 0.3 else None
+        if on_path is not None:
+            hit = on_path.intersection(path)
+            if hit.is_empty:
+                continue
+            near_x = float(np.asarray(hit.envelope.exterior.coords)[:, 0].min())
+        else:  # a steep surface: its footprint on the floor is a line
+            inside = pts[(np.abs(pts[:, 1]) <= path_half_width_m) & (pts[:, 0] > 0)]
+            if len(inside) == 0:
+                continue
+            near_x = float(inside[:, 0].min())
+        if float(pts[:, 2].min()) > max_height_m or float(pts[:, 2].max()) < -max_height_m:
             continue
-        xf = poses["front"][0, 3]
-        best = None
-        for k in (1, 0):  # prefer landing the rear on the target
-            for x in np.arange(xf - cfg.min_separation_m, xr, -dx):
-                if k == 1 and where["front"] == 0:
-                    break
-                p = pose_on(k, float(x))
-                if p is not None and float(x) > xr + 1e-9 and reach("rear", poses["front"], p):
-                    best = (k, p)
-                    break
-            if best:
-                break
-        if best is None:
-            return Refusal("target out of reach: no foot step gets closer")
-        steps.append(Step("rear", best[1], best[0]))
-        poses["rear"], where["rear"] = best[1], best[0]
-    return Refusal(f"no plan within {cfg.max_steps} steps")
+        if near_x < best_x:
+            best, best_x = s, near_x
+    return best

@@ -109,7 +109,7 @@ def build_fixture(name: str, seed: int = 0) -> SceneSpec:
         }
     elif name in ("perpendicular", "step-down", "step-up"):
         floor_top = 0.10
-        _slab(pieces, surfaces, "start_slab", (-0.45, 0.0), (0.6, 0.4), floor_top, t)
+        _slab(pieces, surfaces, "start_slab", (-0.65, 0.0), (0.8, 0.4), floor_top, t)
         if name == "perpendicular":
             # A wall slab rising beyond the floor slab's far edge, its face at x = x_w facing -x.
             x_w = 0.15 + float(rng.uniform(0.0, 0.05))
@@ -146,16 +146,20 @@ def build_fixture(name: str, seed: int = 0) -> SceneSpec:
             )
             extras["height_difference_m"] = dz
         extras["target_surface"] = surfaces[-1].name
-        spawn = {"pos": [-0.35, 0.0, floor_top], "yaw": 0.0}
+        # the wall is seen from close by; an edge must be seen from farther back (the camera
+        # sees nothing within 0.45 m)
+        spawn = {"pos": [-0.35 if name == "perpendicular" else -0.65, 0.0, floor_top], "yaw": 0.0}
     elif name == "gap":
         # Two flanges (on webs) at the same height with open space between them.
         top = 0.25
         gap = float(rng.uniform(0.12, 0.2))
-        _slab(pieces, surfaces, "start_flange", (-0.6, 0.0), (0.6, 0.15), top, t, web=True)
-        _slab(pieces, surfaces, "target_flange", (gap + 0.45, 0.0), (0.45, 0.15), top, t, web=True)
+        # wide flanges (0.7 m, a box girder's): with the arm spanning 0.5 m between level feet,
+        # crossing a gap needs the feet side by side first (models/README.md)
+        _slab(pieces, surfaces, "start_flange", (-0.75, 0.0), (0.75, 0.35), top, t, web=True)
+        _slab(pieces, surfaces, "target_flange", (gap + 0.55, 0.0), (0.55, 0.35), top, t, web=True)
         extras["gap_m"] = gap
         extras["target_surface"] = "target_flange_top"
-        spawn = {"pos": [-0.25, 0.0, top], "yaw": 0.0}
+        spawn = {"pos": [-0.6, 0.0, top], "yaw": 0.0}
 
     truth = SceneTruth(
         shape=name,

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ara_sim.backends import make_backend
 from ara_sim.record import Recorder
 from ara_sim.runner import run_loop
 from ara_sim.scenarios import RunOptions, register
-from ara_sim.backends import make_backend
 from ara_sim.sim_backend import SimConfig
 from controllers.drive import DriveConfig, DriveStraight
 from scenes.fixtures import build_fixture

@@ -90,7 +90,9 @@ def test_backprojection_inverts_the_pinhole():
     pts = Backprojector(intr, depth.shape)(depth)
     assert pts.shape == (1, 3)
     x, y, z = pts[0]
-    assert 500.0 * x / z + 319.5 == pytest.approx(400) and 500.0 * y / z + 239.5 == pytest.approx(100)
+    assert 500.0 * x / z + 319.5 == pytest.approx(400) and 500.0 * y / z + 239.5 == pytest.approx(
+        100
+    )
 
 
 def test_structure_cloud_sees_the_bars_where_the_truth_has_them():

@@ -14,8 +14,14 @@ ENV.pop("ARA_SIM_DEBUG", None)
 
 
 def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ara_sim", *args], capture_output=True, text=True,
-                          env=ENV, cwd=cwd, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "ara_sim", *args],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=cwd,
+        timeout=300,
+    )
 
 
 def assert_one_line_error(proc: subprocess.CompletedProcess) -> None:
@@ -51,8 +57,12 @@ def test_run_drive_wall_succeeds_and_records(tmp_path):
     assert abs(result["distance_m"] - 0.5) < 0.02
     assert record.stat().st_size > 0
     assert not list(tmp_path.glob(".*.part"))  # nothing half-written left behind
-    verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(record)],
-                            capture_output=True, text=True, timeout=120)
+    verify = subprocess.run(
+        [str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(record)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert verify.returncode == 0, verify.stderr
 
 

@@ -30,8 +30,9 @@ def compiled(spec):
 
 def cast(model, data, origin, direction):
     geom = np.array([-1], dtype=np.int32)
-    dist = mujoco.mj_ray(model, data, np.asarray(origin, float), np.asarray(direction, float),
-                         None, 1, -1, geom)
+    dist = mujoco.mj_ray(
+        model, data, np.asarray(origin, float), np.asarray(direction, float), None, 1, -1, geom
+    )
     return dist, int(geom[0])
 
 
@@ -58,7 +59,9 @@ def test_flat_bar_truth_matches_geometry(shape):
         model, data = compiled(spec)
         surface = spec.truth.steel_surfaces[0]
         steel = surface.polygon_2d()  # horizontal: (u, v) = (x, y) up to the basis
-        poly = Polygon([p[:2] for p in surface.outline], [[q[:2] for q in h] for h in surface.holes])
+        poly = Polygon(
+            [p[:2] for p in surface.outline], [[q[:2] for q in h] for h in surface.holes]
+        )
         top = surface.offset
         for x, y in sample_in(poly, rng, 40):
             dist, g = cast(model, data, (x, y, top + 0.5), (0, 0, -1))

@@ -1,0 +1,106 @@
+"""Jump scenarios (thesis 5.2.2): perceive the surface ahead, plan, inch-worm onto it.
+
+`jump-perpendicular`: from a floor slab onto a perpendicular wall slab. Success: both feet end
+on the target face (ground truth: on its plane and inside its outline, soles facing out), in
+mobile mode, with no fall, no safety violation and no physics warning; a refusal of a feasible
+target is a failure. The walk-gait fixtures (`step-down`, `step-up`, `gap`) are not registered
+yet: their plans are built (planners.jump) but not yet executed reliably.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ara_sim.backends import make_backend
+from ara_sim.record import Recorder
+from ara_sim.runner import run_loop
+from ara_sim.scenarios import RunOptions, register
+from ara_sim.sim_backend import SimConfig
+from controllers.hardware import MagnetMode
+from controllers.jump_mission import JumpMission
+from scenes.catalog import build_scene
+
+MAX_TIME_S = 90.0
+
+
+def _on_face(twin, surface, k: int, tol_m: float = 0.006) -> bool:
+    pos, rot = twin.foot_pose(k)
+    facing = float(rot[:, 2] @ np.asarray(surface.normal)) > np.cos(np.radians(10))
+    return facing and surface.contains(pos, tol_m)
+
+
+def run_jump(fixture: str, options: RunOptions) -> dict:
+    spec = build_scene(fixture, options.seed)
+    config = SimConfig(seed=options.seed, camera=True, camera_rate_hz=2.0)
+    backend = make_backend(options.backend, spec, config)
+    backend.activate()
+    twin = backend.twin
+    recorder = (
+        Recorder(options.record, twin, f"jump-{fixture}", options.seed) if options.record else None
+    )
+    mission = JumpMission(backend.control_period_s, seed=options.seed)
+    start = time.perf_counter()
+    try:
+        stats = run_loop(backend, mission, MAX_TIME_S, recorder)
+        if recorder is not None:
+            for t, text in mission.jump.events if mission.jump else []:
+                recorder.log_event(t, text)
+            recorder.close()
+    except BaseException:
+        if recorder is not None:
+            recorder.abort()
+        raise
+    finally:
+        backend.deactivate()
+        backend.close()
+    target = next(
+        s for s in spec.truth.steel_surfaces if s.name == spec.truth.extras["target_surface"]
+    )
+    feet_on_target = [_on_face(twin, target, k) for k in (0, 1)]
+    mobile = all(m is MagnetMode.UNTOUCHED for m in twin.modes)
+    safety = backend.safety
+    warnings = backend.warnings()
+    outcome = mission.outcome
+    success = (
+        outcome == "succeeded"
+        and all(feet_on_target)
+        and mobile
+        and safety.falls == 0
+        and safety.total_violations == 0
+        and warnings == 0
+    )
+    jump = mission.jump
+    return {
+        "scenario": f"jump-{fixture}",
+        "seed": options.seed,
+        "success": bool(success),
+        "falls": safety.falls,
+        "safety_violations": safety.total_violations,
+        "violations": dict(safety.violations),
+        "jumps_attempted": int(jump is not None),
+        "jumps_succeeded": int(outcome == "succeeded" and all(feet_on_target)),
+        "refused": int(outcome == "refused"),
+        "outcome": outcome,
+        "reason": (
+            mission.refusal.reason if mission.refusal else (jump.abort_reason if jump else "")
+        ),
+        "steps": len(mission.plan.steps) if mission.plan else 0,
+        "feet_on_target": feet_on_target,
+        "coverage": None,
+        "route_length_m": None,
+        "plan_wall_s": mission.plan_wall_s,
+        "mujoco_warnings": warnings,
+        "sim_time_s": stats.sim_time_s,
+        "wall_time_s": time.perf_counter() - start,
+        "timed_out": stats.timed_out,
+    }
+
+
+@register(
+    "jump-perpendicular",
+    "inch-worm from a floor slab onto a perpendicular wall slab (thesis 5.2.2)",
+)
+def jump_perpendicular(options: RunOptions) -> dict:
+    return run_jump("perpendicular", options)

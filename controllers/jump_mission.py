@@ -1,0 +1,100 @@
+"""A jump mission: look, plan, then jump (or refuse) — the robot software end to end.
+
+On the first valid depth frame the mission builds the surfaces in view (`planners.jump`), picks
+the target ahead, plans the step sequence with the IK as its reach test, and either refuses
+(with the reason, before any magnet changes) or runs `InchwormJump`. It never acts on a frame
+flagged invalid, and holds still (mobile mode, wheels stopped) until it has a plan.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from controllers.arm_ik import ArmIK
+from controllers.hardware import Command, MagnetMode, Observation
+from controllers.inchworm import IKReach, InchwormJump, JumpConfig
+from planners.jump import (
+    JumpPlan,
+    Refusal,
+    choose_target,
+    plan_jump,
+    split_base,
+    surfaces_from_cloud,
+)
+
+HOLD = Command(magnet_modes=(MagnetMode.UNTOUCHED, MagnetMode.UNTOUCHED))
+
+
+class JumpMission:
+    def __init__(
+        self,
+        control_period_s: float,
+        config: JumpConfig | None = None,
+        seed: int = 0,
+        max_wait_s: float = 2.0,
+    ):
+        self.dt = control_period_s
+        self.config = config or JumpConfig()
+        self.seed = seed
+        self.max_wait_s = max_wait_s
+        self.ik = ArmIK()
+        self.plan: JumpPlan | None = None
+        self.refusal: Refusal | None = None
+        self.jump: InchwormJump | None = None
+        self.plan_wall_s = 0.0
+        self.frames_rejected = 0
+        self._t0: float | None = None
+
+    @property
+    def done(self) -> bool:
+        return self.refusal is not None or (self.jump is not None and self.jump.done)
+
+    def update(self, obs: Observation) -> Command:
+        if self._t0 is None:
+            self._t0 = obs.time_s
+        if self.jump is not None:
+            return self.jump.update(obs)
+        if obs.depth is None:
+            if obs.time_s - self._t0 > self.max_wait_s:
+                self.refusal = Refusal("no depth frame arrived")
+            return HOLD
+        if not obs.depth.valid:
+            self.frames_rejected += 1
+            return HOLD
+        start = time.perf_counter()
+        self._plan(obs)
+        self.plan_wall_s = time.perf_counter() - start
+        if self.plan is not None:
+            self.jump = InchwormJump(self.plan, self.dt, self.ik, self.config)
+        return HOLD
+
+    def _plan(self, obs: Observation) -> None:
+        frame = obs.depth
+        t = frame.camera_to_base
+        points = np.asarray(frame.points_camera_m, float) @ t[:3, :3].T + t[:3, 3]
+        if len(points) < 100:
+            self.refusal = Refusal("the depth frame holds almost no points")
+            return
+        surfaces = surfaces_from_cloud(points, t, seed=self.seed, intrinsics=frame.intrinsics)
+        base, others = split_base(surfaces)
+        target = choose_target(others)
+        if target is None:
+            self.refusal = Refusal("no steel surface ahead within reach height")
+            return
+        result = plan_jump(base, target, IKReach(self.ik, self.config.approach_m))
+        if isinstance(result, Refusal):
+            self.refusal = result
+        else:
+            self.plan = result
+
+    @property
+    def outcome(self) -> str:
+        if self.refusal is not None:
+            return "refused"
+        if self.jump is None:
+            return "waiting"
+        if self.jump.succeeded:
+            return "succeeded"
+        return "aborted" if self.jump.aborted else "running"

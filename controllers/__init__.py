@@ -1,1 +1,1 @@
-"""Robot software: the Backend protocol, switching state machine, wheels, inch-worm IK, serial backends."""
+"""Robot software: Backend protocol, switching, wheels, inch-worm IK, serial backends."""

@@ -5,11 +5,10 @@ Trial i of a batch with seed S runs the scenario with the seed drawn from
 trial's seed depends on S and i only: both engines, any worker count and a resumed batch run the
 same trials. A trial that raises is a failed trial with its reason, never a crashed batch.
 
-With an output directory the batch writes `batch.json` (scenario and seed, written first),
-`trials.jsonl` (one JSON line per finished trial, appended as trials finish) and `summary.json`
-(written whole at the end). Run again with the same directory it loads the finished trials,
-drops a line cut short by an interruption, and runs only the missing ones: exactly N trials,
-none twice. One batch at a time writes a directory (a lock file, `.lock`, guards it).
+With an output directory (`batch_store.TrialStore`) the batch keeps one JSON line per finished
+trial and a summary written whole at the end. Run again with the same directory it loads the
+finished trials, drops a line cut short by an interruption, and runs only the missing ones:
+exactly N trials, none twice.
 
 Ray runs `run_trial` on the cluster's workers unchanged: every node needs this project
 installed at the same version (a local Ray, started when no `--address` is given, has it).
@@ -17,8 +16,6 @@ installed at the same version (a local Ray, started when no `--address` is given
 
 from __future__ import annotations
 
-import fcntl
-import json
 import math
 import os
 import socket
@@ -30,17 +27,15 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from multiprocessing import get_context
-from pathlib import Path
 
 import numpy as np
 
-from ara_sim import ConfigError, OutputError
-from ara_sim.outputs import atomic_path, write_text_atomic
+from ara_sim import ConfigError
+from ara_sim.batch_store import TrialStore
 
 Z_95 = 1.959963984540054  # two-sided 95 % standard normal quantile
 TIMING_SUFFIXES = ("wall_time_s", "wall_s", "_ms")  # keys that measure the machine, not the run
 COUNTERS = ("falls", "refused", "safety_violations", "jumps_attempted", "jumps_succeeded")
-TRIALS_FILE, SUMMARY_FILE, META_FILE = "trials.jsonl", "summary.json", "batch.json"
 
 
 @dataclass(frozen=True)
@@ -167,75 +162,6 @@ def _count(value) -> float:
     return 0
 
 
-# ------------------------------------------------------------------------- output directory
-class TrialStore:
-    """The `--out` directory: meta, finished trials (appended), summary (written whole)."""
-
-    def __init__(self, directory: str | os.PathLike, config: BatchConfig):
-        self.dir = Path(directory)
-        if self.dir.exists() and not self.dir.is_dir():
-            raise OutputError(f"--out {self.dir} exists and is not a directory")
-        try:
-            self.dir.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OutputError(f"cannot create --out {self.dir}: {exc.strerror}") from exc
-        if not os.access(self.dir, os.W_OK):
-            raise OutputError(f"cannot write --out {self.dir}: directory is not writable")
-        self._lock = (self.dir / ".lock").open("a")
-        try:
-            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            raise OutputError(f"another batch is writing --out {self.dir}") from None
-        meta = {"scenario": config.scenario, "seed": config.seed}
-        meta_path = self.dir / META_FILE
-        if meta_path.exists():
-            try:
-                old = json.loads(meta_path.read_text())
-            except (OSError, ValueError) as exc:
-                raise OutputError(f"{meta_path} is unreadable: {exc}") from exc
-            if {k: old.get(k) for k in meta} != meta:
-                raise ConfigError(
-                    f"--out {self.dir} holds a batch of {old.get('scenario')!r} seed "
-                    f"{old.get('seed')}, not {config.scenario!r} seed {config.seed}"
-                )
-        else:
-            write_text_atomic(meta_path, json.dumps(meta) + "\n")
-        self.path = self.dir / TRIALS_FILE
-        self.finished = self._load()
-
-    def _load(self) -> dict[int, dict]:
-        """Finished trials by index; a cut-short or unreadable line is dropped (rerun)."""
-        if not self.path.exists():
-            return {}
-        done: dict[int, dict] = {}
-        kept = []
-        for line in self.path.read_text().splitlines(keepends=True):
-            try:
-                trial = json.loads(line) if line.endswith("\n") else None
-            except ValueError:
-                trial = None
-            if isinstance(trial, dict) and isinstance(trial.get("index"), int):
-                if trial["index"] not in done:
-                    done[trial["index"]] = trial
-                    kept.append(line)
-        with atomic_path(self.path) as tmp:  # rewrite without the dropped lines
-            tmp.write_text("".join(kept))
-        return done
-
-    def append(self, trial: dict) -> None:
-        with self.path.open("a") as f:
-            f.write(json.dumps(trial) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-        self.finished[trial["index"]] = trial
-
-    def stale_summary(self) -> None:
-        (self.dir / SUMMARY_FILE).unlink(missing_ok=True)
-
-    def write_summary(self, summary: dict) -> Path:
-        return write_text_atomic(self.dir / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
-
-
 # ------------------------------------------------------------------------- engines
 def _warm_worker() -> None:
     """Pool initializer: import the scenarios once per worker, before its first trial."""
@@ -252,15 +178,24 @@ def local_pool(workers: int) -> ProcessPoolExecutor:
 
 
 def _died(scenario: str, index: int, seed: int) -> dict:
-    trial = {"success": False, "error": "worker process died (a crash in native code?)",
-             "index": index, "seed": seed, "scenario": scenario}
+    trial = {
+        "success": False,
+        "error": "worker process died (a crash in native code?)",
+        "index": index,
+        "seed": seed,
+        "scenario": scenario,
+    }
     trial["failure_reason"] = failure_reason(trial)
     return trial
 
 
-def on_pool(scenario: str, todo: list[tuple[int, int]], workers: int,
-            make_pool: Callable[[int], ProcessPoolExecutor] = local_pool,
-            first_pool: ProcessPoolExecutor | None = None) -> Iterator[dict]:
+def on_pool(
+    scenario: str,
+    todo: list[tuple[int, int]],
+    workers: int,
+    make_pool: Callable[[int], ProcessPoolExecutor] = local_pool,
+    first_pool: ProcessPoolExecutor | None = None,
+) -> Iterator[dict]:
     """Run trials (index, seed) on pools from `make_pool(size)` (the first may be given),
     yielding each result as it finishes.
 
@@ -320,15 +255,14 @@ def _ray(config: BatchConfig, todo: list[tuple[int, int]], workers: int) -> Iter
     try:
         import ray
     except ImportError:
-        raise ConfigError(
-            "--engine ray needs Ray: pip install 'ara-sim[distributed]'"
-        ) from None
+        raise ConfigError("--engine ray needs Ray: pip install 'ara-sim[distributed]'") from None
     if config.address:
         check_ray_address(config.address)
         ray.init(address=config.address, log_to_driver=False, logging_level="ERROR")
     else:
-        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
-                 logging_level="ERROR")
+        ray.init(
+            num_cpus=workers, include_dashboard=False, log_to_driver=False, logging_level="ERROR"
+        )
     try:
         remote = ray.remote(num_cpus=1)(run_trial)
         pending = [remote.remote(config.scenario, i, s) for i, s in todo]
@@ -370,16 +304,28 @@ def run_batch(config: BatchConfig, progress: bool = False) -> tuple[dict, list[d
             store.stale_summary()
         from tqdm import tqdm
 
-        with tqdm(total=config.trials, initial=resumed, disable=not progress, file=sys.stderr,
-                  desc=config.scenario, unit="trial") as bar:
+        with tqdm(
+            total=config.trials,
+            initial=resumed,
+            disable=not progress,
+            file=sys.stderr,
+            desc=config.scenario,
+            unit="trial",
+        ) as bar:
             for trial in ENGINES[config.engine](config, todo, workers):
                 finished[trial["index"]] = trial
                 if store:
                     store.append(trial)
                 bar.update(1)
     trials = [finished[i] for i in sorted(finished)]
-    summary = summarize(config, trials, engine=config.engine, workers=workers, resumed=resumed,
-                        wall_time_s=time.perf_counter() - start)
+    summary = summarize(
+        config,
+        trials,
+        engine=config.engine,
+        workers=workers,
+        resumed=resumed,
+        wall_time_s=time.perf_counter() - start,
+    )
     if store:
         store.write_summary(summary)
     return summary, trials

@@ -72,8 +72,14 @@ class Recorder(LayerLogger):
     budget: a 640 x 480 frame is about 130 kB compressed, so 60 s at 2 Hz is about 16 MB).
     """
 
-    def __init__(self, path: str | os.PathLike, twin, name: str = "ara-sim", seed: int = 0,
-                 frame_rate_hz: float = 2.0):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        twin,
+        name: str = "ara-sim",
+        seed: int = 0,
+        frame_rate_hz: float = 2.0,
+    ):
         self.elapsed_s = 0.0
         start = time.perf_counter()
         self.path = check_writable(path)
@@ -152,8 +158,9 @@ class Recorder(LayerLogger):
         return True
 
     @_timed
-    def log_event(self, time_s: float, text: str, level: str = "INFO",
-                  entity: str = "events") -> None:
+    def log_event(
+        self, time_s: float, text: str, level: str = "INFO", entity: str = "events"
+    ) -> None:
         self.rec.set_time("sim_time", duration=time_s)
         self.rec.log(entity, rr.TextLog(text, level=level))
 

@@ -23,9 +23,21 @@ from perception.switching import SwitchConfig
 
 PERCEPTION, NAVIGATION = "world/perception", "world/navigation"
 LIFT_M = 0.004  # navigation layers float this far above the steel so they stay visible
-_PALETTE = np.array([[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40],
-                     [148, 103, 189], [140, 86, 75], [227, 119, 194], [188, 189, 34],
-                     [23, 190, 207], [127, 127, 127]], np.uint8)
+_PALETTE = np.array(
+    [
+        [31, 119, 180],
+        [255, 127, 14],
+        [44, 160, 44],
+        [214, 39, 40],
+        [148, 103, 189],
+        [140, 86, 75],
+        [227, 119, 194],
+        [188, 189, 34],
+        [23, 190, 207],
+        [127, 127, 127],
+    ],
+    np.uint8,
+)
 
 
 def palette(k: np.ndarray | int) -> np.ndarray:
@@ -68,9 +80,16 @@ class LayerLogger:
         return t
 
     # ------------------------------------------------------------------ perception
-    def log_perception(self, decision, *, frame=None, cloud_robot=None,
-                       config: SwitchConfig | None = None, foot=FOOT_W_L_M,
-                       time_s: float | None = None) -> None:
+    def log_perception(
+        self,
+        decision,
+        *,
+        frame=None,
+        cloud_robot=None,
+        config: SwitchConfig | None = None,
+        foot=FOOT_W_L_M,
+        time_s: float | None = None,
+    ) -> None:
         """A `SwitchDecision` with the cloud it was made from: either the camera `frame` (as
         `decide_from_camera` saw it) or the robot-frame `cloud_robot` (as `switching_decision`
         saw it). Logs the used cloud, planes (inliers coloured by plane), Algorithm 1's boundary
@@ -80,12 +99,14 @@ class LayerLogger:
         rec = self.rec
         rec.log(PERCEPTION, _transform(self._front_foot_pose()))
         if frame is not None:
-            cam = pass_through(PointCloud.from_array(frame.points_camera_m, "camera"), 2,
-                               *cfg.depth_range_m)
+            cam = pass_through(
+                PointCloud.from_array(frame.points_camera_m, "camera"), 2, *cfg.depth_range_m
+            )
             cloud = to_robot(cam, frame.camera_to_base)
         else:
-            cloud = PointCloud.from_array(np.empty((0, 3)) if cloud_robot is None
-                                          else cloud_robot, "robot")
+            cloud = PointCloud.from_array(
+                np.empty((0, 3)) if cloud_robot is None else cloud_robot, "robot"
+            )
         used = voxel_downsample(cloud, cfg.voxel_m).points if len(cloud) else np.empty((0, 3))
         rec.log(f"{PERCEPTION}/cloud", rr.Points3D(used, colors=[160, 160, 160], radii=0.0015))
         pts, colors = [], []
@@ -93,20 +114,36 @@ class LayerLogger:
             for k, plane in enumerate(decision.planes):
                 pts.append(used[plane.inliers])
                 colors.append(np.repeat(palette(k)[None], len(plane.inliers), 0))
-        rec.log(f"{PERCEPTION}/planes", rr.Points3D(
-            np.vstack(pts) if pts else np.empty((0, 3)),
-            colors=np.vstack(colors) if colors else None, radii=0.002))
-        rec.log(f"{PERCEPTION}/boundary", rr.Points3D(
-            np.asarray(decision.boundary_points).reshape(-1, 3), colors=[255, 40, 40],
-            radii=0.003))
+        rec.log(
+            f"{PERCEPTION}/planes",
+            rr.Points3D(
+                np.vstack(pts) if pts else np.empty((0, 3)),
+                colors=np.vstack(colors) if colors else None,
+                radii=0.002,
+            ),
+        )
+        rec.log(
+            f"{PERCEPTION}/boundary",
+            rr.Points3D(
+                np.asarray(decision.boundary_points).reshape(-1, 3),
+                colors=[255, 40, 40],
+                radii=0.003,
+            ),
+        )
         candidates, chosen = self._foot_rectangles(decision, foot, cfg.area.margin_m)
-        rec.log(f"{PERCEPTION}/foot/candidates",
-                rr.LineStrips3D(candidates, colors=[250, 200, 40], radii=0.0008))
-        rec.log(f"{PERCEPTION}/foot/chosen",
-                rr.LineStrips3D(chosen, colors=[40, 220, 80], radii=0.002))
-        for name, value in (("S_pa", decision.plane_available),
-                            ("S_am", decision.area_available),
-                            ("S_hc", decision.height_ok), ("S", decision.S)):
+        rec.log(
+            f"{PERCEPTION}/foot/candidates",
+            rr.LineStrips3D(candidates, colors=[250, 200, 40], radii=0.0008),
+        )
+        rec.log(
+            f"{PERCEPTION}/foot/chosen", rr.LineStrips3D(chosen, colors=[40, 220, 80], radii=0.002)
+        )
+        for name, value in (
+            ("S_pa", decision.plane_available),
+            ("S_am", decision.area_available),
+            ("S_hc", decision.height_ok),
+            ("S", decision.S),
+        ):
             times, values = self.sparse.setdefault(f"switching/{name}", ([], []))
             times.append(t)
             values.append(float(value))
@@ -132,8 +169,13 @@ class LayerLogger:
             centres = nearest[ok] + ex * (l / 2 + margin_m)
             candidates = lift(foot_rectangles(centres, np.arctan2(ex[:, 1], ex[:, 0]), w, l))
         place = decision.area.placement
-        chosen = [] if place is None else lift(
-            foot_rectangles(np.asarray(place.centre_xy)[None], np.array([place.yaw_rad]), w, l))
+        chosen = (
+            []
+            if place is None
+            else lift(
+                foot_rectangles(np.asarray(place.centre_xy)[None], np.array([place.yaw_rad]), w, l)
+            )
+        )
         return candidates, chosen
 
     # ------------------------------------------------------------------ navigation
@@ -145,41 +187,69 @@ class LayerLogger:
     def log_structure_cloud(self, points: np.ndarray, time_s: float | None = None) -> None:
         """The structure cloud (N, 3) navigation works on."""
         self._at(time_s)
-        self.rec.log(f"{NAVIGATION}/structure_cloud",
-                     rr.Points3D(np.asarray(points).reshape(-1, 3), colors=[150, 150, 150],
-                                 radii=0.002))
+        self.rec.log(
+            f"{NAVIGATION}/structure_cloud",
+            rr.Points3D(np.asarray(points).reshape(-1, 3), colors=[150, 150, 150], radii=0.002),
+        )
 
     def log_segmentation(self, segmentation, time_s: float | None = None) -> None:
         """Algorithm 3's clusters, every point coloured by its cluster, labelled bar/cross."""
         self._at(time_s)
         clusters = list(getattr(segmentation, "clusters", segmentation))
         path = f"{NAVIGATION}/segmentation"
-        self.rec.log(path, rr.AnnotationContext([
-            rr.AnnotationInfo(id=int(c.id), label=f"{c.kind} {c.id}",
-                              color=tuple(int(v) for v in palette(int(c.id))))
-            for c in clusters]))
+        self.rec.log(
+            path,
+            rr.AnnotationContext(
+                [
+                    rr.AnnotationInfo(
+                        id=int(c.id),
+                        label=f"{c.kind} {c.id}",
+                        color=tuple(int(v) for v in palette(int(c.id))),
+                    )
+                    for c in clusters
+                ]
+            ),
+        )
         pts = [_lifted(c.points_xy) for c in clusters]
         ids = [np.full(len(p), int(c.id)) for p, c in zip(pts, clusters, strict=True)]
-        self.rec.log(path, rr.Points3D(np.vstack(pts) if pts else np.empty((0, 3)),
-                                       class_ids=np.concatenate(ids) if ids else None,
-                                       radii=0.003))
-        self.rec.log(f"{path}/centroids", rr.Points3D(
-            _lifted([c.centroid_xy for c in clusters]) + [0, 0, LIFT_M],
-            class_ids=[int(c.id) for c in clusters], radii=0.008, show_labels=True))
+        self.rec.log(
+            path,
+            rr.Points3D(
+                np.vstack(pts) if pts else np.empty((0, 3)),
+                class_ids=np.concatenate(ids) if ids else None,
+                radii=0.003,
+            ),
+        )
+        self.rec.log(
+            f"{path}/centroids",
+            rr.Points3D(
+                _lifted([c.centroid_xy for c in clusters]) + [0, 0, LIFT_M],
+                class_ids=[int(c.id) for c in clusters],
+                radii=0.008,
+                show_labels=True,
+            ),
+        )
 
     def log_graph(self, structure_graph, time_s: float | None = None) -> None:
         """Algorithm 4's graph: labelled nodes ("id kind") and its edges."""
         self._at(time_s)
         g = getattr(structure_graph, "graph", structure_graph)
         nodes = list(g.nodes(data=True))
-        self.rec.log(f"{NAVIGATION}/graph/nodes", rr.Points3D(
-            _lifted([d["pos"] for _, d in nodes]) + [0, 0, 2 * LIFT_M],
-            labels=[f"{n} {d.get('kind', '')}".strip() for n, d in nodes],
-            colors=[20, 20, 220], radii=0.01, show_labels=True))
+        self.rec.log(
+            f"{NAVIGATION}/graph/nodes",
+            rr.Points3D(
+                _lifted([d["pos"] for _, d in nodes]) + [0, 0, 2 * LIFT_M],
+                labels=[f"{n} {d.get('kind', '')}".strip() for n, d in nodes],
+                colors=[20, 20, 220],
+                radii=0.01,
+                show_labels=True,
+            ),
+        )
         pos = {n: np.asarray(d["pos"], float) for n, d in nodes}
         edges = [_lifted([pos[a], pos[b]]) + [0, 0, 2 * LIFT_M] for a, b in g.edges()]
-        self.rec.log(f"{NAVIGATION}/graph/edges",
-                     rr.LineStrips3D(edges, colors=[60, 60, 240], radii=0.003))
+        self.rec.log(
+            f"{NAVIGATION}/graph/edges", rr.LineStrips3D(edges, colors=[60, 60, 240], radii=0.003)
+        )
 
     def log_route(self, route, structure_graph, time_s: float | None = None) -> None:
         """Algorithm 5's walk through the graph's node positions, steps numbered 1, 2, ...;
@@ -190,18 +260,27 @@ class LayerLogger:
         pos = {n: np.asarray(d["pos"], float) for n, d in g.nodes(data=True)}
         strips = [_lifted([pos[s.u], pos[s.v]]) + [0, 0, 3 * LIFT_M] for s in steps]
         colors = [[150, 150, 150] if s.deadhead else [230, 30, 160] for s in steps]
-        self.rec.log(f"{NAVIGATION}/route", rr.LineStrips3D(
-            strips, colors=colors, radii=0.005, labels=[str(k + 1) for k in range(len(steps))],
-            show_labels=True))
+        self.rec.log(
+            f"{NAVIGATION}/route",
+            rr.LineStrips3D(
+                strips,
+                colors=colors,
+                radii=0.005,
+                labels=[str(k + 1) for k in range(len(steps))],
+                show_labels=True,
+            ),
+        )
 
     def log_rrt_paths(self, paths, time_s: float | None = None) -> None:
         """RRT wheel paths (each with `poses` (k, 3) = x, y, yaw): their (x, y) traces."""
         self._at(time_s)
-        strips = [_lifted(np.asarray(p.poses)[:, :2]) + [0, 0, 4 * LIFT_M]
-                  for p in paths if p is not None]
-        self.rec.log(f"{NAVIGATION}/rrt",
-                     rr.LineStrips3D(strips, colors=palette(np.arange(len(strips))),
-                                     radii=0.003))
+        strips = [
+            _lifted(np.asarray(p.poses)[:, :2]) + [0, 0, 4 * LIFT_M] for p in paths if p is not None
+        ]
+        self.rec.log(
+            f"{NAVIGATION}/rrt",
+            rr.LineStrips3D(strips, colors=palette(np.arange(len(strips))), radii=0.003),
+        )
 
     def _send_sparse_series(self) -> None:
         for name, (times, values) in self.sparse.items():

@@ -47,25 +47,41 @@ def _geom_archetype(m: mujoco.MjModel, g: int):
     color = (np.asarray(m.geom_rgba[g]) * 255).astype(np.uint8)
     t = m.geom_type[g]
     if t == mujoco.mjtGeom.mjGEOM_BOX:
-        return rr.Boxes3D(half_sizes=[size], centers=[pos], quaternions=[quat], colors=[color],
-                          fill_mode="solid")
+        return rr.Boxes3D(
+            half_sizes=[size], centers=[pos], quaternions=[quat], colors=[color], fill_mode="solid"
+        )
     if t == mujoco.mjtGeom.mjGEOM_CAPSULE:
         # rerun capsules run along +z from their origin; MuJoCo's are centred
         base = pos - _rotation(m.geom_quat[g])[:, 2] * size[1]
-        return rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[base],
-                             quaternions=[quat], colors=[color])
+        return rr.Capsules3D(
+            lengths=[2 * size[1]],
+            radii=[size[0]],
+            translations=[base],
+            quaternions=[quat],
+            colors=[color],
+        )
     if t == mujoco.mjtGeom.mjGEOM_CYLINDER:
-        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], centers=[pos],
-                              quaternions=[quat], colors=[color])
+        return rr.Cylinders3D(
+            lengths=[2 * size[1]],
+            radii=[size[0]],
+            centers=[pos],
+            quaternions=[quat],
+            colors=[color],
+        )
     if t == mujoco.mjtGeom.mjGEOM_PLANE:
         half = size[:2] if size[0] > 0 else (5.0, 5.0)
-        return rr.Boxes3D(half_sizes=[[half[0], half[1], 0.0005]], centers=[pos],
-                          colors=[color], fill_mode="solid")
+        return rr.Boxes3D(
+            half_sizes=[[half[0], half[1], 0.0005]],
+            centers=[pos],
+            colors=[color],
+            fill_mode="solid",
+        )
     if t == mujoco.mjtGeom.mjGEOM_MESH:
         mesh = m.geom_dataid[g]
         v0, nv = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
         f0, nf = m.mesh_faceadr[mesh], m.mesh_facenum[mesh]
         verts = m.mesh_vert[v0 : v0 + nv] @ _rotation(m.geom_quat[g]).T + pos
-        return rr.Mesh3D(vertex_positions=verts, triangle_indices=m.mesh_face[f0 : f0 + nf],
-                         albedo_factor=color)
+        return rr.Mesh3D(
+            vertex_positions=verts, triangle_indices=m.mesh_face[f0 : f0 + nf], albedo_factor=color
+        )
     return None

@@ -20,12 +20,15 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ara_sim import ConfigError, OutputError
-from ara_sim.batch import TRIALS_FILE, BatchConfig, summarize
+from ara_sim.batch import BatchConfig, summarize
+from ara_sim.batch_store import TRIALS_FILE
 from ara_sim.outputs import atomic_path, write_text_atomic
 
 JUMP_DURATION = re.compile(r"jump.*(duration|time)[^.]*_s$")
-TIMING = {"perception": re.compile(r"(perception|perceive|switching)[^.]*_ms"),
-          "IK": re.compile(r"(^|[._])ik(_[^.]*)?_ms")}
+TIMING = {
+    "perception": re.compile(r"(perception|perceive|switching)[^.]*_ms"),
+    "IK": re.compile(r"(^|[._])ik(_[^.]*)?_ms"),
+}
 
 
 def load_trials(directory: str | Path) -> dict[str, list[dict]]:
@@ -45,10 +48,13 @@ def load_trials(directory: str | Path) -> dict[str, list[dict]]:
                 key = (str(path.parent), trial["index"])
                 by_scenario[str(trial.get("scenario", path.parent.name))].setdefault(key, trial)
     if not by_scenario:
-        where = f"{len(files)} {TRIALS_FILE} file(s) without trials" if files else \
-            f"no {TRIALS_FILE}"
-        raise ConfigError(f"{root} holds no batch results ({where}; make some with "
-                          "'ara-sim batch SCENARIO --trials N --out DIR')")
+        where = (
+            f"{len(files)} {TRIALS_FILE} file(s) without trials" if files else f"no {TRIALS_FILE}"
+        )
+        raise ConfigError(
+            f"{root} holds no batch results ({where}; make some with "
+            "'ara-sim batch SCENARIO --trials N --out DIR')"
+        )
     return {name: list(trials.values()) for name, trials in sorted(by_scenario.items())}
 
 
@@ -64,8 +70,9 @@ def collect(trial: dict, pattern: re.Pattern, prefix: str = "") -> list[float]:
             found += [x for v in value for x in collect(v, pattern, f"{path}.")]
         elif pattern.search(path):
             values = value if isinstance(value, list) else [value]
-            found += [float(v) for v in values
-                      if isinstance(v, int | float) and not isinstance(v, bool)]
+            found += [
+                float(v) for v in values if isinstance(v, int | float) and not isinstance(v, bool)
+            ]
     return found
 
 
@@ -104,8 +111,7 @@ def _reasons_plot(reasons: Counter, path: Path) -> None:
     _save(fig, path)
 
 
-def _distribution_plot(series: dict[str, list[float]], unit: str, title: str,
-                       path: Path) -> None:
+def _distribution_plot(series: dict[str, list[float]], unit: str, title: str, path: Path) -> None:
     fig = Figure(figsize=(max(4.0, 1.3 * len(series) + 2), 3.5))
     ax = fig.subplots()
     ax.boxplot(list(series.values()), showfliers=True)
@@ -117,11 +123,15 @@ def _distribution_plot(series: dict[str, list[float]], unit: str, title: str,
 
 
 def _stats_rows(series: dict[str, list[float]], unit: str) -> list[str]:
-    rows = [f"| series | n | median [{unit}] | p95 [{unit}] | max [{unit}] |",
-            "| --- | ---: | ---: | ---: | ---: |"]
+    rows = [
+        f"| series | n | median [{unit}] | p95 [{unit}] | max [{unit}] |",
+        "| --- | ---: | ---: | ---: | ---: |",
+    ]
     for name, v in series.items():
-        rows.append(f"| {name} | {len(v)} | {np.median(v):.3g} | {np.percentile(v, 95):.3g} "
-                    f"| {np.max(v):.3g} |")
+        rows.append(
+            f"| {name} | {len(v)} | {np.median(v):.3g} | {np.percentile(v, 95):.3g} "
+            f"| {np.max(v):.3g} |"
+        )
     return rows
 
 
@@ -136,18 +146,24 @@ def build_report(directory: str | Path, out: str | Path) -> tuple[Path, list[str
     except OSError as exc:
         raise OutputError(f"cannot create -o {out_dir}: {exc.strerror}") from exc
     summaries = {name: summarize(BatchConfig(name, len(t)), t) for name, t in trials.items()}
-    lines = [f"# Batch report: {Path(directory)}", "",
-             "| scenario | trials | successes | success rate | Wilson 95 % | falls | refused "
-             "| safety violations |",
-             "| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: |"]
+    lines = [
+        f"# Batch report: {Path(directory)}",
+        "",
+        "| scenario | trials | successes | success rate | Wilson 95 % | falls | refused "
+        "| safety violations |",
+        "| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: |",
+    ]
     for name, s in summaries.items():
-        lines.append(f"| {name} | {s['trials']} | {s['successes']} | {s['success_rate']:.1%} "
-                     f"| [{s['wilson_low']:.1%}, {s['wilson_high']:.1%}] | {s['falls']} "
-                     f"| {s['refused']} | {s.get('safety_violations', 0)} |")
+        lines.append(
+            f"| {name} | {s['trials']} | {s['successes']} | {s['success_rate']:.1%} "
+            f"| [{s['wilson_low']:.1%}, {s['wilson_high']:.1%}] | {s['falls']} "
+            f"| {s['refused']} | {s.get('safety_violations', 0)} |"
+        )
     _success_plot(summaries, out_dir / "success_rate.png")
     lines += ["", "![success rate](success_rate.png)", "", "## Failures", ""]
-    reasons = Counter({f"{n}: {r}": c for n, s in summaries.items()
-                       for r, c in s["failure_reasons"].items()})
+    reasons = Counter(
+        {f"{n}: {r}": c for n, s in summaries.items() for r, c in s["failure_reasons"].items()}
+    )
     if reasons:
         _reasons_plot(reasons, out_dir / "failure_reasons.png")
         lines += ["| scenario: reason | trials |", "| --- | ---: |"]
@@ -159,17 +175,36 @@ def build_report(directory: str | Path, out: str | Path) -> tuple[Path, list[str
                 lines.append(f"- {name} failed seeds: {seeds}")
     else:
         lines.append("No trial failed.")
-    jumps = {n: v for n, t in trials.items() if (v := [x for tr in t
-                                                       for x in collect(tr, JUMP_DURATION)])}
+    jumps = {
+        n: v
+        for n, t in trials.items()
+        if (v := [x for tr in t for x in collect(tr, JUMP_DURATION)])
+    }
     if jumps:
         _distribution_plot(jumps, "s", "Jump durations", out_dir / "jump_durations.png")
-        lines += ["", "## Jump durations", "", *_stats_rows(jumps, "s"), "",
-                  "![jump durations](jump_durations.png)"]
-    timings = {f"{n} {kind}": v for kind, pattern in TIMING.items() for n, t in trials.items()
-               if (v := [x for tr in t for x in collect(tr, pattern)])}
+        lines += [
+            "",
+            "## Jump durations",
+            "",
+            *_stats_rows(jumps, "s"),
+            "",
+            "![jump durations](jump_durations.png)",
+        ]
+    timings = {
+        f"{n} {kind}": v
+        for kind, pattern in TIMING.items()
+        for n, t in trials.items()
+        if (v := [x for tr in t for x in collect(tr, pattern)])
+    }
     if timings:
         _distribution_plot(timings, "ms", "Perception and IK timings", out_dir / "timings.png")
-        lines += ["", "## Perception and IK timings", "", *_stats_rows(timings, "ms"), "",
-                  "![timings](timings.png)"]
+        lines += [
+            "",
+            "## Perception and IK timings",
+            "",
+            *_stats_rows(timings, "ms"),
+            "",
+            "![timings](timings.png)",
+        ]
     plots = re.findall(r"\]\(([^)]+\.png)\)", "\n".join(lines))
     return write_text_atomic(out_dir / "report.md", "\n".join(lines) + "\n"), plots

@@ -32,8 +32,7 @@ def _timed_run(workers: int, scenario: str, todo: list[tuple[int, int]]) -> dict
         # one pause per worker, held long enough that each worker takes one: all are started
         wait([pool.submit(_pause, 0.3) for _ in range(workers)])
         start = time.perf_counter()
-        trials = sorted(on_pool(scenario, todo, workers, first_pool=pool),
-                        key=lambda t: t["index"])
+        trials = sorted(on_pool(scenario, todo, workers, first_pool=pool), key=lambda t: t["index"])
         end = time.perf_counter()
     finally:
         pool.shutdown(wait=True)
@@ -65,8 +64,9 @@ def run(quick: bool) -> dict:
         "trials_per_s_2w": 1.0 / per_trial_2w_s,
         "projected_1000_trials_2w_min": 1000 * per_trial_2w_s / 60.0,
         "target_1000_jump_random_min": 10.0,
-        "identical_results": all([comparable(t) for t in r["trials"]]
-                                 == [comparable(t) for t in one["trials"]]
-                                 for r in runs[1] + runs[2]),
+        "identical_results": all(
+            [comparable(t) for t in r["trials"]] == [comparable(t) for t in one["trials"]]
+            for r in runs[1] + runs[2]
+        ),
         "successes": sum(t["success"] for t in two["trials"]),
     }

@@ -17,10 +17,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario", metavar="SCENARIO", help="scenario name (see 'ara-sim scenarios')")
     p.add_argument("--trials", type=int, required=True, metavar="N", help="number of trials")
     p.add_argument("--workers", type=int, metavar="K", help="parallel workers (default: cores)")
-    p.add_argument("--engine", choices=("local", "ray"), default="local",
-                   help="local process pool (default) or Ray (extra 'distributed')")
-    p.add_argument("--address", metavar="ADDR",
-                   help="Ray cluster address HOST:PORT (default: start Ray on this machine)")
+    p.add_argument(
+        "--engine",
+        choices=("local", "ray"),
+        default="local",
+        help="local process pool (default) or Ray (extra 'distributed')",
+    )
+    p.add_argument(
+        "--address",
+        metavar="ADDR",
+        help="Ray cluster address HOST:PORT (default: start Ray on this machine)",
+    )
     p.add_argument("--out", metavar="DIR", help="write trials.jsonl and summary.json here")
     p.add_argument("--seed", type=int, default=0, help="batch seed S (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -34,9 +41,15 @@ def run(args: argparse.Namespace) -> int:
 
     if args.address and args.engine != "ray":
         raise ConfigError("--address needs --engine ray")
-    config = BatchConfig(scenario=args.scenario, trials=args.trials, seed=args.seed,
-                         workers=args.workers, engine=args.engine, address=args.address,
-                         out=args.out)
+    config = BatchConfig(
+        scenario=args.scenario,
+        trials=args.trials,
+        seed=args.seed,
+        workers=args.workers,
+        engine=args.engine,
+        address=args.address,
+        out=args.out,
+    )
     progress = not args.json and sys.stderr.isatty()
     summary, _ = run_batch(config, progress=progress)
     if args.json:

@@ -30,8 +30,14 @@ ENV.pop("ARA_SIM_DEBUG", None)
 
 
 def cli(*args, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ara_sim", *args], capture_output=True,
-                          text=True, env=ENV, timeout=300, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "ara_sim", *args],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        timeout=300,
+        **kw,
+    )
 
 
 def assert_one_line_error(capsys, *args) -> None:
@@ -47,8 +53,9 @@ def assert_one_line_error(capsys, *args) -> None:
     assert "Traceback" not in err and out == ""
 
 
-@pytest.mark.parametrize("k, n", [(0, 1), (1, 1), (0, 20), (19, 20), (20, 20), (97, 200),
-                                  (3, 7), (500, 1000)])
+@pytest.mark.parametrize(
+    "k, n", [(0, 1), (1, 1), (0, 20), (19, 20), (20, 20), (97, 200), (3, 7), (500, 1000)]
+)
 def test_wilson_interval_matches_scipy(k, n):
     ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
     low, high = wilson_interval(k, n)
@@ -102,8 +109,9 @@ def _crash_pool(size):
     from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import get_context
 
-    return ProcessPoolExecutor(size, mp_context=get_context("forkserver"),
-                               initializer=_crash_worker_init)
+    return ProcessPoolExecutor(
+        size, mp_context=get_context("forkserver"), initializer=_crash_worker_init
+    )
 
 
 def test_a_trial_whose_worker_dies_is_one_failed_trial():
@@ -119,8 +127,12 @@ def test_a_trial_whose_worker_dies_is_one_failed_trial():
 
 
 def test_comparable_drops_only_machine_timings():
-    trial = {"seed": 1, "sim_time_s": 2.0, "wall_time_s": 3.0,
-             "timings": {"ik_ms": 1.0, "jump_wall_s": 2.0, "n": 4}}
+    trial = {
+        "seed": 1,
+        "sim_time_s": 2.0,
+        "wall_time_s": 3.0,
+        "timings": {"ik_ms": 1.0, "jump_wall_s": 2.0, "n": 4},
+    }
     assert comparable(trial) == {"seed": 1, "sim_time_s": 2.0, "timings": {"n": 4}}
 
 
@@ -136,13 +148,31 @@ def _lines(path):
 
 def test_interrupted_batch_resumes_to_exactly_n_trials(tmp_path):
     out = tmp_path / "b"
-    first = cli("batch", "drive-wall", "--trials", "1", "--workers", "1", "--out", str(out),
-                "--json")
+    first = cli(
+        "batch", "drive-wall", "--trials", "1", "--workers", "1", "--out", str(out), "--json"
+    )
     assert first.returncode == 0, first.stderr
     assert (out / "summary.json").exists()
-    proc = subprocess.Popen([sys.executable, "-m", "ara_sim", "batch", "drive-wall", "--trials",
-                             "5", "--workers", "1", "--out", str(out), "--json"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ara_sim",
+            "batch",
+            "drive-wall",
+            "--trials",
+            "5",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--json",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     deadline = time.monotonic() + 120
     while len(_lines(out / "trials.jsonl")) < 2 and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -155,8 +185,9 @@ def test_interrupted_batch_resumes_to_exactly_n_trials(tmp_path):
     assert 2 <= len(before) < 5
     with (out / "trials.jsonl").open("a") as f:
         f.write('{"index": 4, "success": tr')  # a line cut short by a kill
-    again = cli("batch", "drive-wall", "--trials", "5", "--workers", "2", "--out", str(out),
-                "--json")
+    again = cli(
+        "batch", "drive-wall", "--trials", "5", "--workers", "2", "--out", str(out), "--json"
+    )
     assert again.returncode == 0, again.stderr
     summary = json.loads(again.stdout)
     after = _lines(out / "trials.jsonl")
@@ -174,8 +205,21 @@ def test_local_and_ray_batches_give_identical_trials(tmp_path):
     results = {}
     for engine in ("local", "ray"):
         out = tmp_path / engine
-        proc = cli("batch", "drive-wall", "--trials", "4", "--workers", "2", "--seed", "11",
-                   "--engine", engine, "--out", str(out), "--json")
+        proc = cli(
+            "batch",
+            "drive-wall",
+            "--trials",
+            "4",
+            "--workers",
+            "2",
+            "--seed",
+            "11",
+            "--engine",
+            engine,
+            "--out",
+            str(out),
+            "--json",
+        )
         assert proc.returncode == 0, proc.stderr
         trials = [json.loads(line) for line in _lines(out / "trials.jsonl")]
         results[engine] = sorted((comparable(t) for t in trials), key=lambda t: t["index"])
@@ -183,14 +227,17 @@ def test_local_and_ray_batches_give_identical_trials(tmp_path):
     assert results["local"] == results["ray"]
 
 
-@pytest.mark.parametrize("args", [
-    ("--trials", "0"),
-    ("--trials", "-3"),
-    ("--trials", "2", "--workers", "0"),
-    ("--trials", "2", "--engine", "ray", "--address", "127.0.0.1:1"),
-    ("--trials", "2", "--engine", "ray", "--address", "nonsense"),
-    ("--trials", "2", "--address", "127.0.0.1:6379"),
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("--trials", "0"),
+        ("--trials", "-3"),
+        ("--trials", "2", "--workers", "0"),
+        ("--trials", "2", "--engine", "ray", "--address", "127.0.0.1:1"),
+        ("--trials", "2", "--engine", "ray", "--address", "nonsense"),
+        ("--trials", "2", "--address", "127.0.0.1:6379"),
+    ],
+)
 def test_bad_batch_input_is_one_line(capsys, args):
     assert_one_line_error(capsys, "batch", "drive-wall", *args)
 

@@ -69,7 +69,8 @@ def read_rrd(path: Path, kind: str = "recordings") -> dict:
         for name in batch.schema.names:
             if name not in indexes:
                 out[(str(chunk.entity_path).lstrip("/"), name)].extend(
-                    batch.column(name).to_pylist())
+                    batch.column(name).to_pylist()
+                )
     return out
 
 
@@ -105,8 +106,9 @@ def k_recording(tmp_path_factory):
     seg = segment(xy, seed=0)
     graph = build_graph(seg, outline_polygon(xy, cell_m=0.025, close_cells=2))
     pos = graph.positions()
-    route = inspection_route(graph, graph.nearest_node(np.zeros(2)),
-                             graph.farthest_node(np.zeros(2)))
+    route = inspection_route(
+        graph, graph.nearest_node(np.zeros(2)), graph.farthest_node(np.zeros(2))
+    )
     free = FreeSpace(outline_polygon(xy, cell_m=0.025, close_cells=2))
     paths = [plan_member(free, pos[s.u], pos[s.v], RRTParams(seed=0)) for s in route.steps[:2]]
     rec.log_structure_cloud(cloud)
@@ -117,13 +119,25 @@ def k_recording(tmp_path_factory):
     rec.log_transition(1.0, "MOBILE", "STOPPING", "target reached")
     rec.log_safety([_Event(1.1, "wheels_outside_mobile", "front left")])
     rec.close()
-    return dict(path=path, decision=decision, seg=seg, graph=graph, route=route, paths=paths,
-                logged=logged, data=read_rrd(path))
+    return dict(
+        path=path,
+        decision=decision,
+        seg=seg,
+        graph=graph,
+        route=route,
+        paths=paths,
+        logged=logged,
+        data=read_rrd(path),
+    )
 
 
 def _recording_verifies_and_holds_every_layer(k_recording):
-    verify = subprocess.run([str(RERUN), "rrd", "verify", str(k_recording["path"])],
-                            capture_output=True, text=True, timeout=120)
+    verify = subprocess.run(
+        [str(RERUN), "rrd", "verify", str(k_recording["path"])],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert verify.returncode == 0, verify.stderr
     data = k_recording["data"]
     present = {(entity, column.split(":")[0]) for entity, column in data}
@@ -163,8 +177,10 @@ def _navigation_layers_hold_the_plans(k_recording):
     assert set(ids) == {c.id for c in seg.clusters}
     labels = data[("world/navigation/graph/nodes", "Points3D:labels")][-1]
     assert sorted(int(s.split()[0]) for s in labels) == sorted(graph.graph.nodes)
-    assert len(data[("world/navigation/graph/edges", "LineStrips3D:strips")][-1]) == \
-        graph.graph.number_of_edges()
+    assert (
+        len(data[("world/navigation/graph/edges", "LineStrips3D:strips")][-1])
+        == graph.graph.number_of_edges()
+    )
     steps = data[("world/navigation/route", "LineStrips3D:strips")][-1]
     assert len(steps) == len(route.steps)
     pos = graph.positions()
@@ -186,9 +202,12 @@ def _depth_frames_follow_the_frame_rate_and_events_are_text(k_recording):
 
 def _default_blueprint_has_3d_depth_and_time_series_views(k_recording):
     blueprint = read_rrd(k_recording["path"], "blueprints")
-    kinds = {v[0] if isinstance(v, list) else v
-             for (_, col), rows in blueprint.items() if col.endswith("class_identifier")
-             for v in rows}
+    kinds = {
+        v[0] if isinstance(v, list) else v
+        for (_, col), rows in blueprint.items()
+        if col.endswith("class_identifier")
+        for v in rows
+    }
     assert {"3D", "2D", "TimeSeries"} <= kinds
 
 
@@ -206,12 +225,15 @@ def test_inspect_k_recording_holds_every_layer(tmp_path):
     from ara_sim.scenarios import all_scenarios
 
     if "inspect-k" not in all_scenarios():
-        pytest.skip("scenario inspect-k is not registered yet (the K-scene test above covers "
-                    "the layers from real perception and planner outputs)")
+        pytest.skip(
+            "scenario inspect-k is not registered yet (the K-scene test above covers "
+            "the layers from real perception and planner outputs)"
+        )
     path = tmp_path / "inspect-k.rrd"
     assert main(["run", "inspect-k", "--seed", "0", "--record", str(path), "--json"]) == 0
-    verify = subprocess.run([str(RERUN), "rrd", "verify", str(path)], capture_output=True,
-                            text=True, timeout=120)
+    verify = subprocess.run(
+        [str(RERUN), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120
+    )
     assert verify.returncode == 0, verify.stderr
     data = read_rrd(path)
     present = {(entity, column.split(":")[0]) for entity, column in data}
@@ -239,8 +261,9 @@ def test_sixty_seconds_stay_within_fifty_megabytes(tmp_path):
             frame = replace(rendered[(tick // 25) % 12], stamp_s=twin.data.time)
             rec.log_frame(frame)
         if tick % 300 == 0:
-            rec.log_perception(decide_from_camera(frame.points_camera_m, frame.camera_to_base),
-                               frame=frame)
+            rec.log_perception(
+                decide_from_camera(frame.points_camera_m, frame.camera_to_base), frame=frame
+            )
     rec.close()
     assert path.stat().st_size <= 50e6
     assert len(read_rrd(path)[("world/robot/front_foot/camera", "DepthImage:buffer")]) == 120
@@ -249,8 +272,16 @@ def test_sixty_seconds_stay_within_fifty_megabytes(tmp_path):
 def _still_observation():
     from controllers.hardware import FootState, MagnetMode, Observation
 
-    foot = FootState(MagnetMode.UNTOUCHED, 0.001, 0.0, (0.0, 0.0), (0.0, 0.0),
-                     (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
+    foot = FootState(
+        MagnetMode.UNTOUCHED,
+        0.001,
+        0.0,
+        (0.0, 0.0),
+        (0.0, 0.0),
+        (1.0, 0.0, 0.0, 0.0),
+        (0.0, 0.0, 0.0),
+        (0.0, 0.0, 9.81),
+    )
     return Observation(0.0, (0.0,) * 6, (0.0,) * 6, (foot, foot))
 
 

@@ -25,14 +25,22 @@ def _jump_trials(n, failures):
     trials = []
     for i in range(n):
         ok = i >= failures
-        trials.append({
-            "index": i, "seed": 1000 + i, "scenario": "jump-random", "success": ok,
-            "falls": 0 if ok or i % 2 else 1, "refused": int(i % 5 == 0),
-            "failure_reason": None if ok else ("no contact" if i % 2 else "slipped"),
-            "jumps": [{"duration_s": float(d)} for d in rng.uniform(2.0, 4.0, 2)],
-            "timings": {"perception_ms": float(rng.uniform(50, 90)),
-                        "ik_ms_median": float(rng.uniform(0.2, 0.9))},
-        })
+        trials.append(
+            {
+                "index": i,
+                "seed": 1000 + i,
+                "scenario": "jump-random",
+                "success": ok,
+                "falls": 0 if ok or i % 2 else 1,
+                "refused": int(i % 5 == 0),
+                "failure_reason": None if ok else ("no contact" if i % 2 else "slipped"),
+                "jumps": [{"duration_s": float(d)} for d in rng.uniform(2.0, 4.0, 2)],
+                "timings": {
+                    "perception_ms": float(rng.uniform(50, 90)),
+                    "ik_ms_median": float(rng.uniform(0.2, 0.9)),
+                },
+            }
+        )
     return trials
 
 
@@ -64,8 +72,12 @@ def test_report_counts_and_plots(tmp_path):
     row = next(ln for ln in md.splitlines() if ln.startswith("| jump-random | 80 |"))
     assert f"{np.median(durations):.3g}" in row
     assert "| jump-random perception | 40 |" in md and "| jump-random IK | 40 |" in md
-    assert set(plots) == {"success_rate.png", "failure_reasons.png", "jump_durations.png",
-                          "timings.png"}
+    assert set(plots) == {
+        "success_rate.png",
+        "failure_reasons.png",
+        "jump_durations.png",
+        "timings.png",
+    }
     for name in plots:
         image = matplotlib.image.imread(tmp_path / "out" / name)
         assert image.ndim == 3 and min(image.shape[:2]) > 100
@@ -88,10 +100,12 @@ def test_report_dir_without_results_is_one_line(tmp_path, capsys):
     afile = tmp_path / "afile"
     afile.write_text("x")
     _write_trials(tmp_path / "good", _jump_trials(2, 0))
-    for args in (["report", str(tmp_path / "empty"), "-o", str(tmp_path / "o1")],
-                 ["report", str(tmp_path / "blank"), "-o", str(tmp_path / "o2")],
-                 ["report", str(tmp_path / "missing"), "-o", str(tmp_path / "o3")],
-                 ["report", str(tmp_path / "good"), "-o", str(afile)]):
+    for args in (
+        ["report", str(tmp_path / "empty"), "-o", str(tmp_path / "o1")],
+        ["report", str(tmp_path / "blank"), "-o", str(tmp_path / "o2")],
+        ["report", str(tmp_path / "missing"), "-o", str(tmp_path / "o3")],
+        ["report", str(tmp_path / "good"), "-o", str(afile)],
+    ):
         code = main(args)
         out, err = capsys.readouterr()
         assert code != 0 and out == "", args

@@ -17,7 +17,6 @@ recording's properties. Time spent inside the recorder is summed in `elapsed_s` 
 
 from __future__ import annotations
 
-import functools
 import os
 import tempfile
 import time
@@ -29,7 +28,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ara_sim.outputs import check_writable
-from ara_sim.record_layers import LayerLogger
+from ara_sim.record_layers import LayerLogger, timed
 from ara_sim.record_scene import body_path, log_static_geometry, quat_xyzw
 from controllers.hardware import FEET, Command, DepthFrame, MagnetMode, Observation
 
@@ -51,18 +50,6 @@ def default_blueprint() -> rrb.Blueprint:
         ),
         collapse_panels=True,
     )
-
-
-def _timed(method):
-    @functools.wraps(method)
-    def wrapper(self, *args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return method(self, *args, **kwargs)
-        finally:
-            self.elapsed_s += time.perf_counter() - start
-
-    return wrapper
 
 
 class Recorder(LayerLogger):
@@ -91,6 +78,7 @@ class Recorder(LayerLogger):
         self.twin = twin
         self.frame_period_s = 1.0 / frame_rate_hz if frame_rate_hz > 0 else 0.0
         self._last_frame_s = -np.inf
+        self.frames = 0  # depth frames logged
         self.rec = rr.RecordingStream("ara-sim", recording_id=f"{name}-{seed}")
         self.rec.save(str(self.tmp), default_blueprint=default_blueprint())
         self.rec.send_recording_name(f"{name} seed {seed}")
@@ -107,10 +95,10 @@ class Recorder(LayerLogger):
         self.series: dict[str, list[float]] = {}
         log_static_geometry(self.rec, m)
         super().__init__(self.rec, twin)
-        self.elapsed_s += time.perf_counter() - start
+        self.elapsed_s = time.perf_counter() - start  # all of __init__, once
 
     # --------------------------------------------------------------- per tick
-    @_timed
+    @timed
     def log_tick(self, obs: Observation, command: Command) -> None:
         d = self.twin.data
         self.times.append(float(d.time))
@@ -126,13 +114,14 @@ class Recorder(LayerLogger):
     def _series(self, name: str, value: float) -> None:
         self.series.setdefault(name, []).append(float(value) if np.isfinite(value) else np.nan)
 
-    @_timed
+    @timed
     def log_frame(self, frame: DepthFrame) -> bool:
         """Log a depth frame with its pinhole, unless one was logged less than a frame period
         ago (or it has no image); returns whether it was logged."""
         if frame.depth_m is None or frame.stamp_s - self._last_frame_s < self.frame_period_s - 1e-9:
             return False
         self._last_frame_s = frame.stamp_s
+        self.frames += 1
         rec = self.rec
         rec.set_time("sim_time", duration=frame.stamp_s)
         fx, fy, cx, cy = frame.intrinsics
@@ -157,7 +146,7 @@ class Recorder(LayerLogger):
         rec.log(CAMERA, rr.DepthImage(depth_mm, meter=1000.0))
         return True
 
-    @_timed
+    @timed
     def log_event(
         self, time_s: float, text: str, level: str = "INFO", entity: str = "events"
     ) -> None:
@@ -177,9 +166,11 @@ class Recorder(LayerLogger):
         self.log_event(time_s, text, "INFO", "events/state")
 
     # --------------------------------------------------------------- finish
-    @_timed
+    @timed
     def close(self) -> Path:
-        """Send the buffered columns, flush and move the file into place."""
+        """Send the buffered columns, flush and move the file into place. The recorder's own
+        wall time up to here is stored in the recording's `recorder` property (`elapsed_s`)."""
+        self._close_start = time.perf_counter()
         rec = self.rec
         if self.times:
             times = rr.TimeColumn("sim_time", duration=np.asarray(self.times))
@@ -199,6 +190,14 @@ class Recorder(LayerLogger):
                     columns=rr.Scalars.columns(scalars=np.asarray(values)),
                 )
         self._send_sparse_series()
+        rec.send_property(
+            "recorder",
+            rr.AnyValues(
+                elapsed_s=self.elapsed_s + (time.perf_counter() - self._close_start),
+                ticks=len(self.times),
+                frames=self.frames,
+            ),
+        )
         rec.flush()
         rec.disconnect()
         umask = os.umask(0)

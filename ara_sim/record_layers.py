@@ -13,6 +13,9 @@ recorder was made). Lengths in metres; series values 0/1 for the switching input
 
 from __future__ import annotations
 
+import functools
+import time
+
 import numpy as np
 import rerun as rr
 
@@ -40,6 +43,20 @@ _PALETTE = np.array(
 )
 
 
+def timed(method):
+    """Add the wall time [s] spent in `method` to the instance's `elapsed_s`."""
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return method(self, *args, **kwargs)
+        finally:
+            self.elapsed_s += time.perf_counter() - start
+
+    return wrapper
+
+
 def palette(k: np.ndarray | int) -> np.ndarray:
     """Distinct RGB colours for integer labels (cycling through ten)."""
     return _PALETTE[np.asarray(k) % len(_PALETTE)]
@@ -65,6 +82,7 @@ class LayerLogger:
     def __init__(self, rec: rr.RecordingStream, twin):
         self.rec = rec
         self.twin = twin
+        self.elapsed_s = getattr(self, "elapsed_s", 0.0)
         self.sparse: dict[str, tuple[list[float], list[float]]] = {}
         self.set_navigation_frame(self._front_foot_pose())
 
@@ -80,6 +98,7 @@ class LayerLogger:
         return t
 
     # ------------------------------------------------------------------ perception
+    @timed
     def log_perception(
         self,
         decision,
@@ -179,11 +198,13 @@ class LayerLogger:
         return candidates, chosen
 
     # ------------------------------------------------------------------ navigation
+    @timed
     def set_navigation_frame(self, base_to_world: np.ndarray, time_s: float | None = None):
         """Where navigation results live: the 4 x 4 pose of their frame in the world."""
         self._at(time_s)
         self.rec.log(NAVIGATION, _transform(np.asarray(base_to_world, float)))
 
+    @timed
     def log_structure_cloud(self, points: np.ndarray, time_s: float | None = None) -> None:
         """The structure cloud (N, 3) navigation works on."""
         self._at(time_s)
@@ -192,6 +213,7 @@ class LayerLogger:
             rr.Points3D(np.asarray(points).reshape(-1, 3), colors=[150, 150, 150], radii=0.002),
         )
 
+    @timed
     def log_segmentation(self, segmentation, time_s: float | None = None) -> None:
         """Algorithm 3's clusters, every point coloured by its cluster, labelled bar/cross."""
         self._at(time_s)
@@ -230,6 +252,7 @@ class LayerLogger:
             ),
         )
 
+    @timed
     def log_graph(self, structure_graph, time_s: float | None = None) -> None:
         """Algorithm 4's graph: labelled nodes ("id kind") and its edges."""
         self._at(time_s)
@@ -251,6 +274,7 @@ class LayerLogger:
             f"{NAVIGATION}/graph/edges", rr.LineStrips3D(edges, colors=[60, 60, 240], radii=0.003)
         )
 
+    @timed
     def log_route(self, route, structure_graph, time_s: float | None = None) -> None:
         """Algorithm 5's walk through the graph's node positions, steps numbered 1, 2, ...;
         deadhead steps (repeats) drawn grey."""
@@ -271,6 +295,7 @@ class LayerLogger:
             ),
         )
 
+    @timed
     def log_rrt_paths(self, paths, time_s: float | None = None) -> None:
         """RRT wheel paths (each with `poses` (k, 3) = x, y, yaw): their (x, y) traces."""
         self._at(time_s)

@@ -7,18 +7,54 @@ worker's wall time over two workers' (each the best of two interleaved runs: oth
 machine only ever slows a run down); `batch_speedup_2w_cold` includes starting the pool, as a
 short `ara-sim batch` pays it. Both engines run the same trials; the two runs' results are
 compared (without machine timings) and must be identical.
+
+Also one recorded run (`inspect-k` when registered, else `drive-wall`): the recorder's own wall
+time over the run's (`record_overhead_fraction`; the recorder stores its time in the file) and
+the file's size scaled to 60 s of sim time.
 """
 
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 from concurrent.futures import wait
+from pathlib import Path
 
 from ara_sim.batch import comparable, local_pool, on_pool, trial_seed
 from ara_sim.scenarios import all_scenarios
 
 PREFERRED = ("jump-random", "drive-wall")
+RECORDED = ("inspect-k", "drive-wall")  # the recording figures come from the first registered
+
+
+def _recording_figures(names) -> dict:
+    """One recorded run: the recorder's own wall time (stored in the file) over the run's."""
+    from rerun.chunk import RrdReader
+
+    from ara_sim.scenarios import RunOptions
+
+    scenario = next(n for n in RECORDED if n in names)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.rrd"
+        start = time.perf_counter()
+        result = names[scenario].run(RunOptions(seed=0, record=str(path)))
+        wall = time.perf_counter() - start
+        size = path.stat().st_size
+        reader = RrdReader(path)
+        elapsed = None
+        for chunk in reader.stream(store=reader.recordings()[0]):
+            if str(chunk.entity_path).endswith("__properties/recorder"):
+                value = chunk.to_record_batch().column("elapsed_s").to_pylist()[0]
+                elapsed = float(value[0] if isinstance(value, list) else value)
+    return {
+        "record_scenario": scenario,
+        "record_overhead_fraction": elapsed / wall if elapsed is not None else None,
+        "target_record_overhead_fraction": 0.20,
+        "record_mb": size / 1e6,
+        "record_mb_per_60s_sim": size / 1e6 * 60.0 / max(result["sim_time_s"], 1e-9),
+        "target_record_mb_per_60s": 50.0,
+    }
 
 
 def _pause(seconds: float) -> None:
@@ -40,6 +76,7 @@ def _timed_run(workers: int, scenario: str, todo: list[tuple[int, int]]) -> dict
 
 
 def run(quick: bool) -> dict:
+    load = os.getloadavg()[0]  # other work on the machine takes cores from the two workers
     names = all_scenarios()
     scenario = next(n for n in PREFERRED if n in names)
     n = 4 if quick else 12
@@ -55,6 +92,7 @@ def run(quick: bool) -> dict:
         "scenario": scenario,
         "trials": n,
         "cores": os.cpu_count(),
+        "load_average_1min_at_start": load,
         "one_worker_s": one["warm_s"],
         "two_workers_s": two["warm_s"],
         "batch_speedup_2w": one["warm_s"] / two["warm_s"],
@@ -69,4 +107,5 @@ def run(quick: bool) -> dict:
             for r in runs[1] + runs[2]
         ),
         "successes": sum(t["success"] for t in two["trials"]),
+        **_recording_figures(names),
     }

@@ -194,6 +194,9 @@ def _depth_frames_follow_the_frame_rate_and_events_are_text(k_recording):
     data = k_recording["data"]
     frames = data[("world/robot/front_foot/camera", "DepthImage:buffer")]
     assert len(frames) == k_recording["logged"] == 3  # 4 Hz camera, 2 Hz recording, 1.2 s
+    assert data[("__properties/recorder", "frames")] in ([3], [[3]])
+    ticks = len(data[("plots/joints/joint1_rad", "Scalars:scalars")])
+    assert data[("__properties/recorder", "ticks")] in ([ticks], [[ticks]])
     texts = data[("events/state", "TextLog:text")] + data[("events/safety", "TextLog:text")]
     flat = [t[0] if isinstance(t, list) else t for t in texts]
     assert "MOBILE -> STOPPING: target reached" in flat

@@ -145,11 +145,15 @@ def summarize(config: BatchConfig, trials: list[dict], **extra) -> dict:
         "wilson_low": low,
         "wilson_high": high,
         **counters,
-        "errors": sum(1 for t in trials if "error" in t),
+        "errors": sum(1 for t in trials if t.get("error")),
         "failed_seeds": [t["seed"] for t in trials if not t["success"]],
-        "failure_reasons": dict(Counter(t["failure_reason"] for t in trials if not t["success"])),
+        "failure_reasons": dict(Counter(_reason(t) for t in trials if not t["success"])),
         **extra,
     }
+
+
+def _reason(trial: dict) -> str:
+    return trial.get("failure_reason") or failure_reason(trial) or "unspecified"
 
 
 def _count(value) -> float:

@@ -27,6 +27,8 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
+from perception.boundary import outline_polygon
+
 
 @dataclass(frozen=True)
 class Strip:
@@ -70,7 +72,7 @@ def decompose(
     w = float(2 * np.median(half_w) - cell_m) if len(half_w) else 3 * cell_m
     min_inliers = max(6, int(np.ceil(0.5 * w / cell_m)))
     free = np.ones(len(ridge_xy), dtype=bool)
-    strips: list[Strip] = []
+    candidates: list[Strip] = []
     for _ in range(12):
         if free.sum() < min_inliers:
             break
@@ -80,29 +82,85 @@ def decompose(
         free[inliers] = False
         strip = _fit_strip(xy, ridge_xy[inliers], half_w[inliers], cell_m)
         if strip is not None and _fill(xy, strip, cell_m) >= 0.6:
-            strips.append(strip)
-    strips = _clip_ends(strips, cell_m)
+            candidates.append(strip)
+    candidates += [c for c in _edge_strips(xy, w, cell_m) if _fill(xy, c, cell_m) >= 0.75]
+    density = len(xy) / _occupied_area(xy, cell_m)
+    min_points = 0.5 * w * w * density
+    strips = _clip_ends(xy, _greedy(xy, candidates, min_points, cell_m), cell_m)
     claimed = np.full(len(xy), -1)
     kept: list[Strip] = []
     for strip in strips:
         mine = (claimed < 0) & _in_strip(xy, strip, 1.5 * cell_m)
-        if mine.sum() >= 0.5 * w * w * len(xy) / _occupied_area(xy, cell_m):
+        if mine.sum() >= min_points:
             claimed[mine] = len(kept)
             kept.append(strip)
-    return _label(xy, claimed, kept, cell_m, len(xy) / _occupied_area(xy, cell_m))
+    return _label(xy, claimed, kept, cell_m, density)
 
 
-def _clip_ends(strips: list[Strip], cell: float) -> list[Strip]:
+def _greedy(xy: np.ndarray, candidates: list[Strip], min_points: float, cell: float):
+    """Strips in turn by the number of points they hold that no chosen strip holds yet."""
+    inside = [_in_strip(xy, c, 1.5 * cell) for c in candidates]
+    free = np.ones(len(xy), dtype=bool)
+    chosen: list[Strip] = []
+    while inside:
+        support = [int((m & free).sum()) for m in inside]
+        k = int(np.argmax(support))
+        if support[k] < min_points:
+            break
+        chosen.append(candidates[k])
+        free &= ~inside[k]
+        del inside[k], candidates[k]
+    return chosen
+
+
+def _edge_strips(xy: np.ndarray, w: float, cell: float) -> list[Strip]:
+    """Strips between pairs of long, parallel, facing edges of the structure's outline."""
+    outline = outline_polygon(xy, cell).simplify(1.5 * cell)
+    rings = []
+    for poly in getattr(outline, "geoms", [outline]):
+        if not poly.is_empty:
+            rings += [np.asarray(poly.exterior.coords)] + [np.asarray(r.coords)
+                                                           for r in poly.interiors]
+    segs = [(a, b) for r in rings for a, b in zip(r[:-1], r[1:], strict=True)
+            if np.linalg.norm(b - a) >= max(0.5 * w, 4 * cell)]
+    out = []
+    for i, (a1, b1) in enumerate(segs):
+        d1 = (b1 - a1) / np.linalg.norm(b1 - a1)
+        n1 = np.array([-d1[1], d1[0]])
+        for a2, b2 in segs[i + 1:]:
+            d2 = (b2 - a2) / np.linalg.norm(b2 - a2)
+            if abs(d1[0] * d2[1] - d1[1] * d2[0]) > np.sin(np.radians(6)):
+                continue
+            dist = float(((a2 + b2) / 2 - a1) @ n1)
+            if not 3 * cell <= abs(dist) <= 2 * w:
+                continue
+            s1 = np.sort([0.0, float((b1 - a1) @ d1)])
+            s2 = np.sort([float((a2 - a1) @ d1), float((b2 - a1) @ d1)])
+            if min(s1[1], s2[1]) - max(s1[0], s2[0]) < 0.5 * w:
+                continue
+            d = d1 if d1 @ d2 > 0 else d1  # both edges lie along d1 within 6 degrees
+            centre = a1 + n1 * dist / 2
+            lo, hi = min(s1[0], s2[0]), max(s1[1], s2[1])
+            width = abs(dist)
+            s0, s1_ = _along_extent(xy, centre, d, width, cell)
+            s0, s1_ = max(s0, lo - 2 * width), min(s1_, hi + 2 * width)
+            if s1_ - s0 >= width / 2:
+                out.append(Strip(centre, d, width, float(s0), float(s1_)))
+    return out
+
+
+def _clip_ends(xy: np.ndarray, strips: list[Strip], cell: float) -> list[Strip]:
     """End each strip that runs into the middle of another at that one's centre line.
 
     A bar butting into (or laid over) a through bar shows as a strip reaching the far edge of
     the through bar, or beyond it at a shallow angle; the steel beyond the through bar's
-    centre line is the through bar's. A strip ends in another if it reaches less far past the
-    other's centre line than their overlap does; ends at another's own end (an L) are kept.
+    centre line is the through bar's. A strip ends in another if its shorter part past the
+    other's centre line has 75 % of its points inside the other; where two strips would end in
+    each other (bars meeting at a shallow angle) only the more covered one is cut. Ends at
+    another's own end (an L) are kept.
     """
-    out = []
+    clips: dict[tuple[int, int], tuple[str, float, float]] = {}
     for i, a in enumerate(strips):
-        s0, s1 = a.s0_m, a.s1_m
         for j, b in enumerate(strips):
             sin = a.direction[0] * b.direction[1] - a.direction[1] * b.direction[0]
             if i == j or abs(sin) < 0.2:
@@ -110,16 +168,35 @@ def _clip_ends(strips: list[Strip], cell: float) -> list[Strip]:
             off = b.point - a.point
             s_x = (off[0] * b.direction[1] - off[1] * b.direction[0]) / sin
             u_x = float((a.point + s_x * a.direction - b.point) @ b.direction)
-            if not (b.s0_m + a.width_m / 2 < u_x < b.s1_m - a.width_m / 2 and s0 < s_x < s1):
+            margin = a.width_m / 2 + 0.25 * b.width_m  # b passes through, not ends, there
+            if not (b.s0_m + margin < u_x < b.s1_m - margin and a.s0_m < s_x < a.s1_m):
                 continue
-            cos = abs(float(a.direction @ b.direction))
-            reach = (b.width_m / 2 + a.width_m / 2 * cos) / abs(sin) + 2 * cell
-            if s_x - s0 <= reach and s_x - s0 < s1 - s_x:
-                s0 = s_x
-            elif s1 - s_x <= reach and s1 - s_x < s_x - s0:
-                s1 = s_x
+            rect = b.polygon(cell)
+            end = "s0" if s_x - a.s0_m < a.s1_m - s_x else "s1"
+            lo, hi = (a.s0_m, s_x) if end == "s0" else (s_x, a.s1_m)
+            cover = _covered(xy, a, lo, hi, rect)
+            if cover >= 0.75:
+                clips[(i, j)] = (end, float(s_x), cover)
+    out = []
+    for i, a in enumerate(strips):
+        s0, s1 = a.s0_m, a.s1_m
+        for (p, q), (end, s_x, cover) in clips.items():
+            if p != i or ((q, p) in clips and clips[(q, p)][2] > cover):
+                continue
+            if end == "s0":
+                s0 = max(s0, s_x)
+            else:
+                s1 = min(s1, s_x)
         out.append(Strip(a.point, a.direction, a.width_m, float(s0), float(s1)))
     return out
+
+
+def _covered(xy: np.ndarray, a: Strip, s0: float, s1: float, rect: Polygon) -> float:
+    """Fraction of the points of strip `a` between s0 and s1 that lie inside `rect`."""
+    pts = xy[_in_strip(xy, Strip(a.point, a.direction, a.width_m, s0, s1), 0.0)]
+    if len(pts) == 0:
+        return 1.0
+    return float(shapely.contains_xy(rect, pts[:, 0], pts[:, 1]).mean())
 
 
 def _ridge(xy: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
@@ -238,7 +315,7 @@ def _along_extent(xy, p, d, width, cell) -> tuple[float, float]:
 def _label(xy, claimed, strips, cell, density) -> tuple[np.ndarray, list[str]]:
     labels = np.full(len(xy), -1)
     kinds: list[str] = []
-    rects = [s.polygon(1.5 * cell) for s in strips]
+    rects = [s.polygon() for s in strips]
     pieces = []
     for i in range(len(strips)):
         for j in range(i + 1, len(strips)):
@@ -248,7 +325,7 @@ def _label(xy, claimed, strips, cell, density) -> tuple[np.ndarray, list[str]]:
     crosses: list[Polygon] = []
     for piece in pieces:
         for k, c in enumerate(crosses):
-            if c.distance(piece) <= max(cell, 0.25 * min(s.width_m for s in strips)):
+            if c.distance(piece) <= max(cell, 0.5 * max(s.width_m for s in strips)):
                 crosses[k] = c.union(piece).convex_hull
                 break
         else:

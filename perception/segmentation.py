@@ -96,7 +96,7 @@ def border_lengths(
     xy: np.ndarray, labels: np.ndarray, cell_m: float
 ) -> dict[tuple[int, int], float]:
     """Length [m] of the border between every pair of labels, on a raster of cell `cell_m`."""
-    ij = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
+    ij = np.rint((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
     shape = tuple(ij.max(axis=0) + 1)
     grid = np.full(shape, -1, dtype=np.int64)
     grid[ij[:, 0], ij[:, 1]] = labels

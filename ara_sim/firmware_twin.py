@@ -54,6 +54,7 @@ class WireFaults:
     down: tuple[Window, ...] = ()  # the wire carries nothing (cable fault)
     unplug: tuple[Window, ...] = ()  # the port vanishes (USB unplugged), then reappears
     garbage: tuple[Window, ...] = ()  # random bytes injected in both directions
+    quiet: tuple[Window, ...] = ()  # only the firmware's replies are lost (commands still arrive)
     garbage_bytes: int = 64  # per direction per control period, inside a garbage window
     seed: int = 0
 
@@ -356,7 +357,7 @@ class FirmwareTwin:
         seq = self._tx_seq
         self._tx_seq = (seq + 1) % 256
         frame = encode_frame(MsgType.TELEMETRY, seq, body)
-        if _inside(now, self.faults.down):
+        if _inside(now, self.faults.down) or _inside(now, self.faults.quiet):
             self.sent.append((seq, body, True))
             return
         out, damaged = self._damage(frame)

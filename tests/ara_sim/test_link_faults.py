@@ -15,6 +15,7 @@ from ara_sim.serial_backend import SerialTwinBackend
 from ara_sim.sim_backend import SimConfig
 from controllers.drive import DriveConfig, DriveStraight
 from controllers.hardware import Command, MagnetMode
+from controllers.serial_messages import WheelCommand
 from scenes.fixtures import build_fixture
 
 DISTANCE_M = 0.25
@@ -121,6 +122,16 @@ def test_port_closing_mid_run():
     assert_safe(r)
     assert r["link"]["reconnects"] == 1 and r["link"]["watchdog_trips"] == 1
     assert r["link"]["watchdog_stop_ms"] <= 100.0
+
+
+def test_host_holds_safe_when_only_telemetry_is_lost():
+    """Commands still reach the firmware, replies do not: the host itself must stop the wheels."""
+    r = drive(WireFaults(quiet=((1.0, 1.6),)))
+    assert_safe(r)
+    assert r["link"]["link_losses"] == 1 and r["link"]["watchdog_trips"] == 0
+    fw_cmds = [WheelCommand.unpack(b) for _, b in r["fw_acted"]]
+    assert any(all(w == 0.0 for w in c.wheel_speed_rad_s) for c in fw_cmds[50:80])
+    assert all(c.magnet_modes == (MagnetMode.UNTOUCHED,) * 2 for c in fw_cmds)
 
 
 def test_stream_of_garbage():

@@ -129,3 +129,14 @@ def test_bus_reports_missing_and_busy_ports(servos):
         first.close()
     with pytest.raises(BackendError, match="not a Dynamixel rate"):
         DynamixelBus(servos.path, baud=12345).open()
+
+
+def test_sdk_sync_write_reaches_every_servo(servos, port):
+    ph = sdk.PacketHandler(2.0)
+    group = sdk.GroupSyncWrite(port, ph, ADDR_GOAL_POSITION, 4)
+    for dxl_id in range(1, 7):
+        group.addParam(dxl_id, list((1000 + dxl_id).to_bytes(4, "little")))
+    assert group.txPacket() == sdk.COMM_SUCCESS  # no status packets for a sync write
+    for dxl_id in range(1, 7):  # each read is answered after the write was applied
+        value, result, error = ph.read4ByteTxRx(port, dxl_id, ADDR_GOAL_POSITION)
+        assert (value, result, error) == (1000 + dxl_id, sdk.COMM_SUCCESS, 0)

@@ -63,3 +63,20 @@ def test_open_fails_in_one_line_without_telemetry():
     with pytest.raises(BackendError, match="no valid telemetry.*wrong baud"):
         link.open()
     assert not link.transport.is_open
+
+
+def test_heartbeat_only_when_the_host_was_idle_for_50_ms():
+    clock = Clock()
+    link = ArduinoLink(LinkConfig(url="loop://", heartbeat_s=0.05), clock)
+    link.transport.open()
+    try:
+        link.heartbeat_if_idle()  # never sent anything: a heartbeat goes out
+        clock.t = 0.03
+        link.heartbeat_if_idle()  # 30 ms since: nothing
+        clock.t = 0.081
+        link.heartbeat_if_idle()
+        assert [(t, s) for t, s, _ in link.sent] == [(MsgType.HEARTBEAT, 0), (MsgType.HEARTBEAT, 1)]
+        wire = link.transport.port.read(1000)
+        assert wire.count(b"\x00") == 2
+    finally:
+        link.close()

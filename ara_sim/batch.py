@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+import pkgutil
 import socket
 import sys
 import time
@@ -168,17 +169,36 @@ def _count(value) -> float:
 
 # ------------------------------------------------------------------------- engines
 def _warm_worker() -> None:
-    """Pool initializer: import the scenarios once per worker, before its first trial."""
+    """Pool initializer: import the scenarios (a no-op when the fork server preloaded them)."""
     from ara_sim.scenarios import all_scenarios
 
     all_scenarios()
 
 
-def local_pool(workers: int) -> ProcessPoolExecutor:
-    """A process pool of `workers` fresh interpreters (forkserver on Linux: no inherited GL or
-    thread state), each with the scenarios imported."""
-    ctx = get_context("forkserver" if sys.platform.startswith("linux") else "spawn")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_warm_worker)
+def _scenario_modules() -> list[str]:
+    import ara_sim.scenarios as package
+
+    return [package.__name__] + [
+        f"{package.__name__}.{info.name}" for info in pkgutil.iter_modules(package.__path__)
+    ]
+
+
+def local_pool(workers: int, initializer: Callable[[], None] = _warm_worker) -> ProcessPoolExecutor:
+    """A pool of `workers` processes, each running one trial and then replaced.
+
+    A trial must not see what an earlier trial left in its process (OMPL seeds one process-wide
+    generator at the first plan; caches; MuJoCo's warning counters), or its result would depend
+    on which worker ran it. On Linux the workers are forked from a fork server that has
+    imported the scenarios (no GL context or thread yet), so a fresh process costs milliseconds.
+    """
+    if sys.platform.startswith("linux"):
+        ctx = get_context("forkserver")
+        ctx.set_forkserver_preload(_scenario_modules())
+    else:
+        ctx = get_context("spawn")
+    return ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=initializer, max_tasks_per_child=1
+    )
 
 
 def _died(scenario: str, index: int, seed: int) -> dict:

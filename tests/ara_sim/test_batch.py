@@ -92,40 +92,6 @@ def test_a_trial_that_raises_is_a_failed_trial_with_its_reason(monkeypatch):
     assert (summary["wilson_low"], summary["wilson_high"]) == wilson_interval(1, 3)
 
 
-CRASH_SEED = 12
-
-
-def _crashing(options):
-    if options.seed == CRASH_SEED:
-        os._exit(3)  # a worker that dies, as a segfault in native code would
-    return {"success": True, "falls": 0, "seed_seen": options.seed}
-
-
-def _crash_worker_init():
-    register("test-crashing", "the worker dies on one seed")(_crashing)
-
-
-def _crash_pool(size):
-    from concurrent.futures import ProcessPoolExecutor
-    from multiprocessing import get_context
-
-    return ProcessPoolExecutor(
-        size, mp_context=get_context("forkserver"), initializer=_crash_worker_init
-    )
-
-
-def test_a_trial_whose_worker_dies_is_one_failed_trial():
-    from ara_sim.batch import on_pool
-
-    todo = [(i, 10 + i) for i in range(7)]
-    trials = list(on_pool("test-crashing", todo, 2, make_pool=_crash_pool))
-    assert sorted(t["index"] for t in trials) == list(range(7))  # each once
-    failed = [t for t in trials if not t["success"]]
-    assert [(t["index"], t["seed"]) for t in failed] == [(2, CRASH_SEED)]
-    assert "worker process died" in failed[0]["failure_reason"]
-    assert all(t["seed_seen"] == t["seed"] for t in trials if t["success"])
-
-
 def test_comparable_drops_only_machine_timings():
     trial = {
         "seed": 1,

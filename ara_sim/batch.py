@@ -257,6 +257,21 @@ def on_pool(
             phases[:0] = [(suspects, 1)] + ([(rest, workers)] if rest else [])
 
 
+_CHILDREN: list[ProcessPoolExecutor] = []  # this process's own one-worker pool, if any
+
+
+def run_trial_fresh(scenario: str, index: int, seed: int) -> dict:
+    """`run_trial` in a fresh child process of this one, for engines that reuse their workers
+    (Ray): the same isolation as the local pool, and a crash is exactly this trial's."""
+    if not _CHILDREN:
+        _CHILDREN.append(local_pool(1))
+    try:
+        return _CHILDREN[0].submit(run_trial, scenario, index, seed).result()
+    except BrokenProcessPool:
+        _CHILDREN.pop().shutdown(wait=False)
+        return _died(scenario, index, seed)
+
+
 def _local(config: BatchConfig, todo: list[tuple[int, int]], workers: int) -> Iterator[dict]:
     yield from on_pool(config.scenario, todo, workers)
 
@@ -288,7 +303,7 @@ def _ray(config: BatchConfig, todo: list[tuple[int, int]], workers: int) -> Iter
             num_cpus=workers, include_dashboard=False, log_to_driver=False, logging_level="ERROR"
         )
     try:
-        remote = ray.remote(num_cpus=1)(run_trial)
+        remote = ray.remote(num_cpus=1)(run_trial_fresh)
         pending = [remote.remote(config.scenario, i, s) for i, s in todo]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)

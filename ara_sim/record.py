@@ -13,6 +13,13 @@ paths (`world/navigation/...`). Safety events and state transitions go to text l
 time series. The file is written to a temporary name beside the target and renamed only when the
 run finishes, so an interrupted run leaves no half file. The rerun-sdk version is stored in the
 recording's properties. Time spent inside the recorder is summed in `elapsed_s` [s].
+
+A scenario calls: `log_tick(obs, command)` every control tick and `log_frame(frame)` on camera
+ticks (`runner.run_loop` does both); `log_perception(decision, frame=frame)` after each
+switching decision; `set_navigation_frame(pose)`, `log_structure_cloud(points)`,
+`log_segmentation(seg)`, `log_graph(graph)`, `log_route(route, graph)`, `log_rrt_paths(paths)`
+after planning; `log_transition(t, old, new)` and `log_safety(events)`; then `close()`, or
+`abort()` on an error.
 """
 
 from __future__ import annotations

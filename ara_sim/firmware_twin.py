@@ -67,7 +67,7 @@ class FirmwareConfig:
     gap_ki_per_s2: float = 10.0
     stopped_rad_s: float = 0.05  # wheel speed counted as stopped
     brake_rad_s2: float = 200.0  # watchdog stop: set-point ramp (the driving slew is 40)
-    rx_wait_s: float = 0.05  # wall time to wait for the host's frame of a period
+    rx_wait_s: float = 0.1  # wall time to wait for the host's frame of a period
 
 
 def _inside(t: float, windows: tuple[Window, ...]) -> bool:
@@ -109,6 +109,7 @@ class FirmwareTwin:
         self.dropped_in = 0
         self._tx_seq = 0
         self._stop_pending = False
+        self._running = False  # set by the first run_period()
         self._trip_speed = np.zeros(len(WHEELS))
         self._stopped = np.zeros(len(WHEELS), bool)
         self._gap_int = np.zeros(2)
@@ -173,6 +174,8 @@ class FirmwareTwin:
     def _damage(self, frame: bytes) -> tuple[bytes | None, bool]:
         """Apply the per-frame faults: (bytes to deliver or None, whether they were altered)."""
         f = self.faults
+        if not self._running:  # the start-up handshake is never faulted (its length varies)
+            return frame, False
         if f.drop_frame_p and self._wire.random() < f.drop_frame_p:
             return None, True
         if not f.corrupt_byte_p:
@@ -235,6 +238,7 @@ class FirmwareTwin:
     # ------------------------------------------------------------------ the period
     def run_period(self) -> None:
         """One control period: host frames in, firmware loop + physics, telemetry out."""
+        self._running = True
         now = self.twin.time_s
         if self._master is not None and _inside(now, self.faults.unplug):
             self._unplug()

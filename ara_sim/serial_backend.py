@@ -23,6 +23,10 @@ from controllers.link_arduino import LinkConfig
 from controllers.serial_robot import RobotBackend, RobotConfig
 from scenes.world import SceneSpec
 
+# wall time the host waits for a period's telemetry: generous, since in lock-step the frame is
+# already written when the host reads (the wait is spent only on frames a fault dropped)
+TELEMETRY_WAIT_S = 0.1
+
 
 class SerialTwinBackend:
     """A `Backend` whose every tick crosses two serial links to the twin (see module doc)."""
@@ -77,6 +81,7 @@ class SerialTwinBackend:
                     link=link,
                     dynamixel_url=self.servos.path,
                     control_period_s=self.control_period_s,
+                    telemetry_wait_s=TELEMETRY_WAIT_S,
                 ),
                 clock=lambda: self.twin.time_s,
                 pace=self.firmware.run_period,

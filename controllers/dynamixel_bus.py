@@ -63,7 +63,10 @@ class DynamixelBus:
         self.port: sdk.PortHandler | None = None
         self.packet = sdk.PacketHandler(2.0)
         self.comm_errors = 0  # transactions that had to be repeated or failed
-        self.attempts = 3
+        self.attempts = 5
+        # the SDK opens its port non-blocking and polls it in a loop; a short blocking read
+        # lets it sleep in select() instead of spinning a core while a reply is on its way
+        self.read_block_s = 0.002
 
     def open(self) -> None:
         if not os.path.exists(self.url):
@@ -75,6 +78,7 @@ class DynamixelBus:
         try:
             port.openPort()
             fcntl.flock(port.ser.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            port.ser.timeout = self.read_block_s
         except BlockingIOError as exc:
             port.closePort()
             busy = f"Dynamixel port {self.url} is busy (held by another process)"

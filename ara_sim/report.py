@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 
 from ara_sim import ConfigError, OutputError
 from ara_sim.batch import BatchConfig, summarize
-from ara_sim.batch_store import TRIALS_FILE
+from ara_sim.batch_store import SUMMARY_FILE, TRIALS_FILE
 from ara_sim.outputs import atomic_path, write_text_atomic
 
 JUMP_DURATION = re.compile(r"jump.*(duration|time)[^.]*_s$")
@@ -159,6 +159,17 @@ def build_report(directory: str | Path, out: str | Path) -> tuple[Path, list[str
             f"| [{s['wilson_low']:.1%}, {s['wilson_high']:.1%}] | {s['falls']} "
             f"| {s['refused']} | {s.get('safety_violations', 0)} |"
         )
+    unfinished = [
+        str(p.parent.relative_to(directory))
+        for p in sorted(Path(directory).rglob(TRIALS_FILE))
+        if not (p.parent / SUMMARY_FILE).exists()
+    ]
+    if unfinished:
+        lines += [
+            "",
+            f"Unfinished batches (no {SUMMARY_FILE}; reported as far as they got): "
+            + ", ".join(unfinished),
+        ]
     _success_plot(summaries, out_dir / "success_rate.png")
     lines += ["", "![success rate](success_rate.png)", "", "## Failures", ""]
     reasons = Counter(

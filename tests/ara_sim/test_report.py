@@ -67,6 +67,8 @@ def test_report_counts_and_plots(tmp_path):
     assert _table_row(md, "drive-wall")[1:3] == ["2", str(sum(t["success"] for t in drive))]
     assert "| jump-random: slipped | 4 |" in md and "| jump-random: no contact | 3 |" in md
     assert re.search(r"jump-random failed seeds: 1000, 1001, 1002", md)
+    unfinished = next(ln for ln in md.splitlines() if ln.startswith("Unfinished batches"))
+    assert unfinished.endswith(": jump, nested/drive")  # neither has a summary.json
 
     durations = [j["duration_s"] for t in jump for j in t["jumps"]]
     row = next(ln for ln in md.splitlines() if ln.startswith("| jump-random | 80 |"))

@@ -2,8 +2,8 @@
 
 Each `write()` validates the command (wheel speeds within the drive's limit, joint targets
 within the servo limits: a bad command raises `CommandError` and nothing is sent), sends one
-COMMAND frame and one goal-position sync write, then calls `pace()` to let one control period
-pass. `read()` collects the period's telemetry and the servos' present state.
+COMMAND frame and the six goal positions (each acknowledged), then calls `pace()` to let one
+control period pass. `read()` collects the period's telemetry and the servos' present state.
 
 Safe hold: while the link is lost (`Observation.link_ok=False`), whatever the controller asks,
 the backend sends wheels stopped, magnets in the modes last commanded (a link fault never

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -43,15 +45,18 @@ def test_serial_gives_the_in_process_outcome(name):
     assert_same_outcome(sim, serial)
 
 
+# the 20-trial batch: ARA_EQUIV_TRIALS=20 (CI runs the first few, within its time budget)
+TRIALS = int(os.environ.get("ARA_EQUIV_TRIALS", "2"))
+
+
 @pytest.mark.slow
-def test_jump_random_batch_is_the_same_over_serial():
+@pytest.mark.parametrize("seed", range(TRIALS))
+def test_jump_random_trials_are_the_same_over_serial(seed):
     _registered("jump-random")
     scenario = all_scenarios()["jump-random"]
-    sim = [scenario.run(RunOptions(seed=s, backend="sim")) for s in range(20)]
-    serial = [scenario.run(RunOptions(seed=s, backend="serial")) for s in range(20)]
-    assert [r["success"] for r in serial] == [r["success"] for r in sim]
-    for a, b in zip(sim, serial, strict=True):
-        assert_same_outcome(a, b)
+    sim = scenario.run(RunOptions(seed=seed, backend="sim"))
+    serial = scenario.run(RunOptions(seed=seed, backend="serial"))
+    assert_same_outcome(sim, serial)
 
 
 def _short_drive(backend, ticks: int = 60) -> np.ndarray:

@@ -118,7 +118,7 @@ def sample_polygon(
         xy = xy + rng.normal(0, spacing_m * 0.15, xy.shape)
     xy = xy[shapely.contains_xy(polygon, xy[:, 0], xy[:, 1])]
     if noise and edge_dropout_m > 0:
-        edge = shapely.dwithin(polygon.boundary, shapely.points(xy), edge_dropout_m)
+        edge = _near_edge(polygon, xy, edge_dropout_m)
         xy = xy[~(edge & (rng.random(len(xy)) < 0.6))]
     z = np.full(len(xy), float(z_m))
     if noise:
@@ -126,6 +126,15 @@ def sample_polygon(
         step = depth_m**2 / (FX_640 * BASELINE_M) * SUBPIXEL
         z = np.round(z / step) * step
     return np.column_stack([xy, z])
+
+
+def _near_edge(polygon: Polygon, xy: np.ndarray, dist_m: float) -> np.ndarray:
+    """Which points (N, 2) inside `polygon` lie within `dist_m` of its boundary."""
+    out = np.zeros(len(xy), dtype=bool)
+    core = polygon.buffer(-dist_m)
+    maybe = ~shapely.contains_xy(core, xy[:, 0], xy[:, 1]) if not core.is_empty else ~out
+    out[maybe] = shapely.dwithin(polygon.boundary, shapely.points(xy[maybe]), dist_m)
+    return out
 
 
 def structure_xy(polygon: Polygon, rng: np.random.Generator, spacing_m: float = 0.025,

@@ -21,7 +21,7 @@ from tests.perception.synthetic import sample_polygon
 
 
 def _outline_of(poly, seed, noise):
-    pts = sample_polygon(poly, 0.0, np.random.default_rng(seed), spacing_m=0.0015, noise=noise)
+    pts = sample_polygon(poly, 0.0, np.random.default_rng(seed), spacing_m=0.002, noise=noise)
     down = voxel_downsample(PointCloud(pts, "robot"), 0.005).points
     return outline_polygon(down[:, :2], 0.005), down
 

@@ -16,8 +16,41 @@ from tests.perception.synthetic import Surface, camera_to_base, render, sample_p
 
 
 def _run(*args: str, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ara_sim.cli", "perceive", *args],
-                          capture_output=True, text=True, timeout=120, cwd=cwd)
+    """The command in this process (as the console script calls it), captured."""
+    import contextlib
+    import io
+    import os
+
+    from ara_sim.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    here = os.getcwd()
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(["perceive", *args])
+            except SystemExit as exc:  # argparse usage errors
+                code = int(exc.code or 0)
+    finally:
+        os.chdir(here)
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
+
+
+def test_console_script_exit_codes(tmp_path):
+    """The real process: exit 2 and one line on a bad file, exit 0 on a good one."""
+    bad = subprocess.run([sys.executable, "-m", "ara_sim.cli", "perceive",
+                          str(tmp_path / "none.ply"), "--json"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and bad.stdout == "" and bad.stderr.count("\n") == 1
+    pts = sample_polygon(box(0, -0.3, 1.0, 0.3), 0.0, np.random.default_rng(0), spacing_m=0.01)
+    save_cloud(PointCloud(pts, "robot"), tmp_path / "plate.npy")
+    good = subprocess.run([sys.executable, "-m", "ara_sim.cli", "perceive",
+                           str(tmp_path / "plate.npy"), "--json"],
+                          capture_output=True, text=True, timeout=120)
+    assert good.returncode == 0, good.stderr
+    assert json.loads(good.stdout)["switch"]["plane_available"]
 
 
 @pytest.fixture(scope="module")

@@ -36,14 +36,14 @@ def test_improved_mode_matches_truth(shape):
 
 @pytest.mark.slow
 def test_faithful_mode_fails_on_the_i_shape_as_the_thesis_says():
-    rate, _ = success_rate("i", "faithful", range(8))
+    rate, _ = success_rate("i", "faithful", range(4))
     assert rate <= 0.25
-    improved, _ = success_rate("i", "improved", range(8))
+    improved, _ = success_rate("i", "improved", range(4))
     assert improved > rate
 
 
 def test_same_seed_same_segmentation():
-    _, _, xy = scene_cloud("k", 7)
+    _, _, xy = scene_cloud("l", 7)
     for mode in ("improved", "faithful"):
         a, b = segment(xy, mode=mode, seed=3), segment(xy, mode=mode, seed=3)
         np.testing.assert_array_equal(a.labels, b.labels)

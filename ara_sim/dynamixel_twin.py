@@ -5,7 +5,8 @@ servos do: header FF FF FD 00, ID, length, instruction, parameters, CRC-16 (poly
 initial 0, not reflected: the ROBOTIS CRC) and byte stuffing (FF FF FD -> FF FF FD FD). It
 implements PING, READ, WRITE, SYNC READ and SYNC WRITE; an unknown instruction gets a status
 with the instruction error (0x02), a bad CRC the CRC error (0x03), a write outside the writable
-entries the access error (0x07). The control table (see controllers.dynamixel_bus) is shared,
+entries the access error (0x07). The servos are Dynamixel-P PH54 (model numbers 2010 and 2020).
+The control table (see controllers.dynamixel_bus) is shared,
 under a lock, with the physics: `step(dt)` moves each powered servo's set-point toward its goal at
 its profile velocity, `publish()` writes present position and velocity back.
 """
@@ -25,6 +26,8 @@ from controllers.dynamixel_bus import (
     ADDR_PRESENT_VELOCITY,
     ADDR_PROFILE_VELOCITY,
     ADDR_TORQUE_ENABLE,
+    MODEL_PH54_100,
+    MODEL_PH54_200,
     SERVO_IDS,
     VELOCITY_UNIT_RAD_S,
     pulse_to_rad,
@@ -35,8 +38,11 @@ HEADER = b"\xff\xff\xfd\x00"
 BROADCAST = 0xFE
 PING, READ, WRITE, STATUS, SYNC_READ, SYNC_WRITE = 0x01, 0x02, 0x03, 0x55, 0x82, 0x83
 ERR_INSTRUCTION, ERR_CRC, ERR_ACCESS = 0x02, 0x03, 0x07
-MODEL_XM430_W350, FIRMWARE_VERSION = 1020, 45
-WRITABLE = set(range(ADDR_TORQUE_ENABLE, ADDR_TORQUE_ENABLE + 2)) | set(
+FIRMWARE_VERSION = 6
+MODELS = {1: MODEL_PH54_100, 2: MODEL_PH54_200, 3: MODEL_PH54_100, 4: MODEL_PH54_100,
+          5: MODEL_PH54_200, 6: MODEL_PH54_100}  # fmt: skip
+TABLE_BYTES = 1024
+WRITABLE = set(range(ADDR_TORQUE_ENABLE, ADDR_TORQUE_ENABLE + 4)) | set(
     range(ADDR_PROFILE_VELOCITY, ADDR_GOAL_POSITION + 4)
 )
 
@@ -84,10 +90,10 @@ class DynamixelTwin:
     """Servos 1-6 behind a pty: `path` is the slave device the host opens."""
 
     def __init__(self, q0_rad: np.ndarray):
-        self.table = {i: bytearray(256) for i in SERVO_IDS}
+        self.table = {i: bytearray(TABLE_BYTES) for i in SERVO_IDS}
         for i, q in zip(SERVO_IDS, q0_rad, strict=True):
             t = self.table[i]
-            t[0:2] = MODEL_XM430_W350.to_bytes(2, "little")
+            t[0:2] = MODELS[i].to_bytes(2, "little")
             t[6] = FIRMWARE_VERSION
             t[7] = i
             t[ADDR_GOAL_POSITION : ADDR_GOAL_POSITION + 4] = _u32(rad_to_pulse(q))
@@ -177,8 +183,14 @@ class DynamixelTwin:
     def _execute(self, dxl_id: int, inst: int, p: bytes) -> list[bytes]:
         ids = [dxl_id] if dxl_id in self.table else (list(SERVO_IDS) if dxl_id == BROADCAST else [])
         if inst == PING:
-            version = MODEL_XM430_W350.to_bytes(2, "little") + bytes((FIRMWARE_VERSION,))
-            return [packet(i, STATUS, b"\x00" + version) for i in ids]
+            return [
+                packet(
+                    i,
+                    STATUS,
+                    b"\x00" + MODELS[i].to_bytes(2, "little") + bytes((FIRMWARE_VERSION,)),
+                )
+                for i in ids
+            ]
         if inst == READ and len(p) == 4 and dxl_id in self.table:
             addr, n = int.from_bytes(p[0:2], "little"), int.from_bytes(p[2:4], "little")
             return [packet(dxl_id, STATUS, b"\x00" + bytes(self.table[dxl_id][addr : addr + n]))]

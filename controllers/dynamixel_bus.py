@@ -4,16 +4,18 @@ Uses ROBOTIS `dynamixel_sdk` unchanged: `PortHandler` for the port, `PacketHandl
 ping and writes (goal positions are written one servo at a time with a status reply rather
 than by one unacknowledged SYNC WRITE: a servo that stops answering is noticed in the same tick,
 and the twin has applied every goal before the period runs), `GroupSyncRead` for present
-velocity and position (addresses 128-135, one packet out, six status packets back).
-Control-table addresses and units are the X-series' (XM430):
+velocity and position (addresses 576-583, one packet out, six status packets back).
+The servos are Dynamixel-P: PH54-200-S500-R on the pitch joints 2 and 5 (44.7 N m, matching
+the model's +-45 N m) and PH54-100-S500-R on the yaw joints (25.3 N m, the model's +-25 N m).
+Control-table entries used (the same on both):
 
-| entry             | address | bytes | unit                                   |
-| ----------------- | ------- | ----- | -------------------------------------- |
-| Torque Enable     | 64      | 1     | 0 / 1                                  |
-| Profile Velocity  | 112     | 4     | 0.229 rev/min                          |
-| Goal Position     | 116     | 4     | 4096 pulses / rev, 2048 = 0 rad        |
-| Present Velocity  | 128     | 4     | 0.229 rev/min, signed                  |
-| Present Position  | 132     | 4     | 4096 pulses / rev, signed              |
+| entry             | address | bytes | unit                                     |
+| ----------------- | ------- | ----- | ---------------------------------------- |
+| Torque Enable     | 512     | 1     | 0 / 1                                    |
+| Profile Velocity  | 560     | 4     | 0.01 rev/min                             |
+| Goal Position     | 564     | 4     | 1,003,846 pulses / rev, 0 = centre, signed |
+| Present Velocity  | 576     | 4     | 0.01 rev/min, signed                     |
+| Present Position  | 580     | 4     | 1,003,846 pulses / rev, signed           |
 
 Joint i of the robot is servo ID i. Every SDK failure becomes a `BackendError` naming the ID.
 """
@@ -30,14 +32,15 @@ import serial
 from controllers.hardware import N_JOINTS, BackendError
 
 ADDR_MODEL_NUMBER = 0
-ADDR_TORQUE_ENABLE = 64
-ADDR_PROFILE_VELOCITY = 112
-ADDR_GOAL_POSITION = 116
-ADDR_PRESENT_VELOCITY = 128
-ADDR_PRESENT_POSITION = 132
-PULSES_PER_REV = 4096
-CENTER_PULSE = 2048
-VELOCITY_UNIT_RAD_S = 0.229 * 2.0 * math.pi / 60.0
+ADDR_TORQUE_ENABLE = 512
+ADDR_PROFILE_VELOCITY = 560
+ADDR_GOAL_POSITION = 564
+ADDR_PRESENT_VELOCITY = 576
+ADDR_PRESENT_POSITION = 580
+PULSES_PER_REV = 1_003_846
+CENTER_PULSE = 0
+VELOCITY_UNIT_RAD_S = 0.01 * 2.0 * math.pi / 60.0
+MODEL_PH54_100, MODEL_PH54_200 = 2010, 2020
 SERVO_IDS = tuple(range(1, N_JOINTS + 1))
 
 

@@ -91,7 +91,7 @@ def test_serial_observation_matches_the_physics():
         obs = backend.read()
         tw = backend.twin
         truth_q = tw.data.qpos[tw.joint_qadr]
-        np.testing.assert_allclose(obs.joint_pos_rad, truth_q, atol=2 * np.pi / 4096)
+        np.testing.assert_allclose(obs.joint_pos_rad, truth_q, atol=1e-5)  # 1,003,846 pulses/rev
         assert obs.time_s == pytest.approx(tw.time_s)
         assert obs.link_ok and not obs.faults
         for k, foot in enumerate(obs.feet):

@@ -14,7 +14,7 @@ from ara_sim.dynamixel_twin import (
     ERR_ACCESS,
     ERR_CRC,
     ERR_INSTRUCTION,
-    MODEL_XM430_W350,
+    MODELS,
     DynamixelTwin,
     dxl_crc,
 )
@@ -55,7 +55,8 @@ def test_sdk_pings_every_servo(servos, port):
     ph = sdk.PacketHandler(2.0)
     for dxl_id in range(1, 7):
         model, result, error = ph.ping(port, dxl_id)
-        assert (model, result, error) == (MODEL_XM430_W350, sdk.COMM_SUCCESS, 0)
+        assert (model, result, error) == (MODELS[dxl_id], sdk.COMM_SUCCESS, 0)
+    assert MODELS[2] == MODELS[5] == 2020 and MODELS[1] == 2010  # PH54-200 pitch, PH54-100 yaw
     found, result = ph.broadcastPing(port)
     assert result == sdk.COMM_SUCCESS and sorted(found) == [1, 2, 3, 4, 5, 6]
     _, result, _ = ph.ping(port, 7)  # no such servo: the SDK times out
@@ -66,7 +67,8 @@ def test_sdk_reads_and_writes_the_control_table(servos, port):
     ph = sdk.PacketHandler(2.0)
     present, result, error = ph.read4ByteTxRx(port, 3, ADDR_PRESENT_POSITION)
     assert result == sdk.COMM_SUCCESS and error == 0
-    assert pulse_to_rad(present) == pytest.approx(0.3, abs=math.pi / 4096)
+    assert present == round(0.3 / (2 * math.pi) * 1_003_846)  # e-manual: 1,003,846 pulses/rev
+    assert pulse_to_rad(present) == pytest.approx(0.3, abs=1e-5)
     # FF FF FD inside the data forces byte stuffing both ways
     result, error = ph.write4ByteTxRx(port, 2, ADDR_GOAL_POSITION, 0x00FDFFFF)
     assert (result, error) == (sdk.COMM_SUCCESS, 0)
@@ -106,13 +108,13 @@ def test_bus_moves_servos_at_the_profile_velocity(servos):
         dt = 0.004
         for _ in range(250):  # 1 s
             setpoint = servos.step(dt)
-        # datasheet unit 0.229 rev/min; 0.5 rad/s rounds to 21 units
-        speed = 21 * 0.229 * 2 * math.pi / 60
+        # e-manual unit 0.01 rev/min; 0.5 rad/s rounds to 477 units
+        speed = 477 * 0.01 * 2 * math.pi / 60
         np.testing.assert_allclose(setpoint - Q0, speed * 1.0, atol=1e-3)
         servos.publish(setpoint, np.full(6, speed))
         pos, vel = bus.read_state()
-        np.testing.assert_allclose(pos, setpoint, atol=math.pi / 4096)
-        np.testing.assert_allclose(vel, speed, atol=0.229 * 2 * math.pi / 60)
+        np.testing.assert_allclose(pos, setpoint, atol=1e-5)
+        np.testing.assert_allclose(vel, speed, atol=0.01 * 2 * math.pi / 60)
     finally:
         bus.close()
 

@@ -20,6 +20,7 @@ from ara_sim.scenarios import RunOptions, register
 from ara_sim.sim_backend import SimConfig
 from controllers.hardware import MagnetMode
 from controllers.jump_mission import JumpMission
+from controllers.safety import Guarded
 from scenes.catalog import build_scene
 
 MAX_TIME_S = 90.0
@@ -43,7 +44,8 @@ def run_jump(fixture: str, options: RunOptions) -> dict:
     mission = JumpMission(backend.control_period_s, seed=options.seed)
     start = time.perf_counter()
     try:
-        stats = run_loop(backend, mission, MAX_TIME_S, recorder)
+        guarded = Guarded(mission)
+        stats = run_loop(backend, guarded, MAX_TIME_S, recorder)
         if recorder is not None:
             for t, text in mission.jump.events if mission.jump else []:
                 recorder.log_event(t, text)
@@ -63,8 +65,10 @@ def run_jump(fixture: str, options: RunOptions) -> dict:
     safety = backend.safety
     warnings = backend.warnings()
     outcome = mission.outcome
+    guard = guarded.guard
     success = (
-        outcome == "succeeded"
+        guard.total == 0
+        and outcome == "succeeded"
         and all(feet_on_target)
         and mobile
         and safety.falls == 0
@@ -79,6 +83,7 @@ def run_jump(fixture: str, options: RunOptions) -> dict:
         "falls": safety.falls,
         "safety_violations": safety.total_violations,
         "violations": dict(safety.violations),
+        "guard_interventions": dict(guard.violations),
         "jumps_attempted": int(jump is not None),
         "jumps_succeeded": int(outcome == "succeeded" and all(feet_on_target)),
         "refused": int(outcome == "refused"),

@@ -1,0 +1,135 @@
+"""The robot software's own safety guard: every command passes through it before it is sent.
+
+Checked every control tick against the latest observation (issue 5's invariants):
+
+- `both_released`: a command that releases both arrays;
+- `release_unconfirmed`: releasing an array while the other foot's array is not touched *and*
+  confirmed (gap sensor at contact and contact force present);
+- `unsupported`: keeping an array released while the other one is not commanded touched;
+- `wheels_outside_mobile`: wheel speeds while an array is commanded out of untouched mode;
+- `joint_limits`: joint targets outside the joint ranges;
+- `link_lost`: any motion while the backend reports its link lost (safe hold);
+- `off_steel`: driving while a foot's gap sensor no longer sees steel within reach.
+
+A violating command is never sent: the guard sends the nearest safe one instead (the array
+keeps its current mode, wheels stop, targets are clipped) and counts the violation; with
+`strict=True` it raises `SafetyViolation` instead, which the tests use.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.hardware import Command, MagnetMode, Observation
+from perception.errors import AraError
+
+T, U, R = MagnetMode.TOUCHED, MagnetMode.UNTOUCHED, MagnetMode.RELEASED
+
+
+class SafetyViolation(AraError):
+    """A command broke one of the robot's safety invariants."""
+
+
+@dataclass(frozen=True)
+class GuardConfig:
+    confirm_force_n: float = 300.0
+    confirm_gap_m: float = 0.0025
+    steel_gap_m: float = 0.01  # mobile mode: a gap beyond this means the foot is off the steel
+    joint_range: tuple[tuple[float, float], ...] = (
+        (-2.97, 2.97),
+        (-2.1, 2.1),
+        (-2.97, 2.97),
+        (-2.97, 2.97),
+        (-2.1, 2.1),
+        (-2.97, 2.97),
+    )
+
+
+def confirmed(obs: Observation, foot: int, cfg: GuardConfig) -> bool:
+    """Foot `foot`'s array is touched and adhered: at contact (the sensor may read up to 2 mm
+    below zero when the array presses into the steel), with contact force."""
+    f = obs.feet[foot]
+    return (
+        f.magnet_mode is T
+        and -0.002 <= f.gap_m <= cfg.confirm_gap_m
+        and f.contact_force_n >= cfg.confirm_force_n
+    )
+
+
+class SafetyGuard:
+    def __init__(self, config: GuardConfig | None = None, strict: bool = False):
+        self.config = config or GuardConfig()
+        self.strict = strict
+        self.violations: Counter = Counter()
+
+    @property
+    def total(self) -> int:
+        return int(sum(self.violations.values()))
+
+    def _flag(self, kind: str) -> None:
+        self.violations[kind] += 1
+        if self.strict:
+            raise SafetyViolation(kind)
+
+    def filter(self, obs: Observation, cmd: Command) -> Command:
+        """The command to send: `cmd` itself if it is safe, else its nearest safe version."""
+        cfg = self.config
+        current = tuple(f.magnet_mode for f in obs.feet)
+        modes = list(cmd.magnet_modes)
+        wheels = cmd.wheel_speed_rad_s
+        target = cmd.joint_target_rad
+        moving = any(abs(w) > 1e-9 for w in wheels)
+
+        if not obs.link_ok:
+            if moving or any(m is R and c is not R for m, c in zip(modes, current, strict=True)):
+                self._flag("link_lost")
+            hold = list(current) if current != (R, R) else [T, T]  # never both released
+            for k in (0, 1):
+                if hold[k] is R:
+                    hold[1 - k] = T  # the foot that holds on clamps
+            return Command(magnet_modes=(hold[0], hold[1]))  # wheels stopped, magnets held
+
+        if modes[0] is R and modes[1] is R:
+            self._flag("both_released")
+            modes = [c if c is not R else T for c in current] if current != (R, R) else [T, T]
+        for k in (0, 1):
+            if modes[k] is R and current[k] is not R and not confirmed(obs, 1 - k, cfg):
+                self._flag("release_unconfirmed")
+                modes[k] = current[k]
+            if modes[k] is R and modes[1 - k] is not T:
+                self._flag("unsupported")  # a foot off its magnets: the other must hold on
+                modes[1 - k] = T
+        if moving and any(m is not U for m in modes):
+            self._flag("wheels_outside_mobile")
+            wheels, moving = (0.0, 0.0, 0.0, 0.0), False
+        if moving and any(not (0.0 <= f.gap_m <= cfg.steel_gap_m) for f in obs.feet):
+            self._flag("off_steel")
+            wheels = (0.0, 0.0, 0.0, 0.0)
+        if target is not None:
+            lo = np.array([r[0] for r in cfg.joint_range])
+            hi = np.array([r[1] for r in cfg.joint_range])
+            q = np.asarray(target)
+            if np.any(q < lo) or np.any(q > hi):
+                self._flag("joint_limits")
+                target = tuple(np.clip(q, lo, hi))
+        return Command(
+            wheel_speed_rad_s=wheels, joint_target_rad=target, magnet_modes=(modes[0], modes[1])
+        )
+
+
+class Guarded:
+    """Any controller (`update(obs) -> Command`, `done`) with every command through a guard."""
+
+    def __init__(self, controller, guard: SafetyGuard | None = None):
+        self.controller = controller
+        self.guard = guard or SafetyGuard()
+
+    @property
+    def done(self) -> bool:
+        return self.controller.done
+
+    def update(self, obs: Observation) -> Command:
+        return self.guard.filter(obs, self.controller.update(obs))

@@ -57,7 +57,10 @@ class RandomJump:
         )
 
 
-def confirmed(obs, k, cfg=GuardConfig()):
+GUARD = GuardConfig()
+
+
+def confirmed(obs, k, cfg=GUARD):
     f = obs.feet[k]
     return (
         f.magnet_mode is MagnetMode.TOUCHED

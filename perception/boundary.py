@@ -103,15 +103,20 @@ def slice_boundary(points: np.ndarray, alpha_s: float = 0.01) -> np.ndarray:
 def outline_polygon(
     points_xy: np.ndarray,
     cell_m: float = 0.005,
-    close_cells: int = 1,
+    close_cells: int = 0,
     min_hole_cells: int = 4,
-    shrink_m: float = 0.0,
+    shrink_m: float | None = None,
     fill_neighbours: int = 5,
+    fill_passes: int | None = None,
 ) -> Polygon | MultiPolygon:
     """Ordered outline (with holes) of 2-D samples `points_xy` (N, 2) [m] of a planar surface.
 
-    Holes of fewer than `min_hole_cells` cells (sampling dropouts) are filled; the outline is
-    shrunk by `shrink_m` [m]. Returns an empty Polygon for fewer than 3 points.
+    `close_cells` rounds of morphological closing (for sparse clouds, at the price of rounded
+    inner corners), then `fill_passes` rounds (default: one without closing, none with it)
+    filling empty cells with `fill_neighbours` or more occupied neighbours; holes of fewer than
+    `min_hole_cells` cells (sampling dropouts) are filled; the outline is shrunk by `shrink_m`
+    [m] (default: half a cell after closing, else
+    none). Empty Polygon for fewer than 3 points.
     """
     xy = np.asarray(points_xy, dtype=np.float64)
     if xy.ndim != 2 or xy.shape[1] != 2:
@@ -122,14 +127,18 @@ def outline_polygon(
     if xy.shape[0] < 3:
         return Polygon()
     ij = np.floor(xy / cell_m).astype(np.int64)
-    pad = close_cells + 1
+    pad = close_cells + 2
     lo = ij.min(axis=0) - pad
     shape = tuple(ij.max(axis=0) - lo + pad + 1)
     grid = np.zeros(shape, dtype=bool)
     grid[ij[:, 0] - lo[0], ij[:, 1] - lo[1]] = True
+    if close_cells > 0:  # morphological closing: bridges gaps, rounds inner corners
+        grid = ndimage.binary_closing(grid, structure=np.ones((3, 3), bool), iterations=close_cells)
     kernel = np.ones((3, 3), dtype=np.int16)
     kernel[1, 1] = 0
-    for _ in range(close_cells):  # fill pits between samples
+    if fill_passes is None:
+        fill_passes = 0 if close_cells > 0 else 1
+    for _ in range(fill_passes):  # fill pits between samples
         grid |= ndimage.convolve(grid.astype(np.int16), kernel, mode="constant") >= fill_neighbours
     holes, n_holes = ndimage.label(~grid)
     if n_holes > 1:
@@ -139,6 +148,8 @@ def outline_polygon(
         small = small[(small != 0) & (small != outside)]
         grid |= np.isin(holes, small)
     poly = _raster_to_polygon(grid, lo, cell_m)
+    if shrink_m is None:  # closing grows the raster past the samples by about half a cell
+        shrink_m = cell_m / 2 if close_cells > 0 else 0.0
     if poly.is_empty or shrink_m == 0:
         return poly
     return poly.buffer(-shrink_m, join_style="mitre")

@@ -136,7 +136,7 @@ def _segmentation(robot: PointCloud, args, config: SwitchConfig):
         seg = segment(xy, mode=args.mode, seed=args.seed)
     except InputError as exc:
         return None, None, str(exc)
-    return seg, outline_polygon(xy, STRUCTURE_VOXEL_M), ""
+    return seg, outline_polygon(xy, STRUCTURE_VOXEL_M, close_cells=2), ""
 
 
 def _navigation(seg, outline, args) -> dict:

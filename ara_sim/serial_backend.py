@@ -26,6 +26,9 @@ from scenes.world import SceneSpec
 # wall time the host waits for a period's telemetry: generous, since in lock-step the frame is
 # already written when the host reads (the wait is spent only on frames a fault dropped)
 TELEMETRY_WAIT_S = 0.1
+# the twin's servo bus is lossless: an SDK timeout (34 ms) can only mean the servo thread was not
+# scheduled in time (a loaded machine); every transaction is idempotent, so it is simply retried
+DYNAMIXEL_ATTEMPTS = 20
 
 
 class SerialTwinBackend:
@@ -82,6 +85,7 @@ class SerialTwinBackend:
                     dynamixel_url=self.servos.path,
                     control_period_s=self.control_period_s,
                     telemetry_wait_s=TELEMETRY_WAIT_S,
+                    dynamixel_attempts=DYNAMIXEL_ATTEMPTS,
                 ),
                 clock=lambda: self.twin.time_s,
                 pace=self.firmware.run_period,

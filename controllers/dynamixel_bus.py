@@ -59,14 +59,20 @@ def _signed32(value: int) -> int:
 class DynamixelBus:
     """Open the bus, check every servo answers, then write goals and read states in groups."""
 
-    def __init__(self, url: str, baud: int = 1_000_000, ids: tuple[int, ...] = SERVO_IDS):
+    def __init__(
+        self,
+        url: str,
+        baud: int = 1_000_000,
+        ids: tuple[int, ...] = SERVO_IDS,
+        attempts: int = 3,
+    ):
         self.url = url
         self.baud = baud
         self.ids = ids
         self.port: sdk.PortHandler | None = None
         self.packet = sdk.PacketHandler(2.0)
         self.comm_errors = 0  # transactions that had to be repeated or failed
-        self.attempts = 5
+        self.attempts = attempts  # per transaction, on a timeout or a corrupt reply
         # the SDK opens its port non-blocking and polls it in a loop; a short blocking read
         # lets it sleep in select() instead of spinning a core while a reply is on its way
         self.read_block_s = 0.002

@@ -48,6 +48,7 @@ class RobotConfig:
     link: LinkConfig = LinkConfig()
     dynamixel_url: str = "/dev/ttyUSB0"
     dynamixel_baud: int = 1_000_000
+    dynamixel_attempts: int = 3  # tries per servo transaction before the bus counts as failed
     control_period_s: float = 0.02
     profile_velocity_rad_s: float = 0.5  # thesis: 0.5 rad/s
     joint_limits_rad: tuple[tuple[float, float], ...] = field(
@@ -73,7 +74,10 @@ class RobotBackend:
         self.pace = pace or self._sleep_to_next_tick
         self.camera = camera
         self.link = ArduinoLink(self.config.link, clock)
-        self.bus = DynamixelBus(self.config.dynamixel_url, self.config.dynamixel_baud)
+        cfg = self.config
+        self.bus = DynamixelBus(
+            cfg.dynamixel_url, cfg.dynamixel_baud, attempts=cfg.dynamixel_attempts
+        )
         self.active = False
         self._modes: tuple[MagnetMode, MagnetMode] | None = None
         self._joints: tuple[tuple[float, ...], tuple[float, ...]] | None = None

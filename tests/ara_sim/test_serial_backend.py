@@ -29,8 +29,12 @@ def assert_same_outcome(sim: dict, serial: dict) -> None:
     assert serial["success"] == sim["success"]
     assert serial["falls"] == sim["falls"]
     assert serial["safety_violations"] == sim["safety_violations"]
-    if "coverage" in sim:
+    if sim.get("coverage") is None or serial.get("coverage") is None:
+        assert serial.get("coverage") == sim.get("coverage")
+    else:
         assert abs(serial["coverage"] - sim["coverage"]) <= COVERAGE_TOL
+    for key in ("outcome", "jumps_succeeded"):
+        assert serial.get(key) == sim.get(key)
     if "distance_m" in sim:
         assert abs(serial["distance_m"] - sim["distance_m"]) <= 0.005
 

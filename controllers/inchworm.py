@@ -37,7 +37,7 @@ class JumpConfig:
     release_wait_s: float = 0.7
     lift_m: float = 0.06
     approach_m: float = 0.05
-    clearance_m: float = 0.09  # the transfer ends this far out along the target's normal
+    clearance_m: float = 0.07  # the transfer ends this far out along the target's normal
     cart_speed_m_s: float = 0.12
     rot_speed_rad_s: float = 0.45
     descend_speed_m_s: float = 0.03
@@ -45,6 +45,9 @@ class JumpConfig:
     segment_timeout_s: float = 12.0
     settle_s: float = 0.6
     drive_speed_m_s: float = 0.08
+    peel_force_n: float = 800.0  # base array force below this while swinging: stop the arm
+    peel_gap_m: float = 0.0015
+    peel_ticks: int = 3  # consecutive ticks: a real peel builds up, a transient does not
 
 
 class Phase(enum.Enum):
@@ -120,6 +123,7 @@ class InchwormJump:
         self.pose = {Foot.FRONT: np.eye(4), Foot.REAR: np.eye(4)}
         self.pose[Foot.REAR][0, 3] = -self.geo.foot_spacing_m
         self._segment: tuple[np.ndarray, np.ndarray, float] | None = None
+        self._weak_ticks = 0
         self._lift_off: np.ndarray | None = None
         self._returning = False
 
@@ -189,10 +193,27 @@ class InchwormJump:
         self._return_stage = 0
 
     # ------------------------------------------------------------------ the loop
+    def _base_peeling(self, obs: Observation) -> bool:
+        """The clamped foot is losing its grip (the arm is prying it off): stop at once."""
+        if self.phase not in (Phase.LIFT, Phase.TRANSFER, Phase.APPROACH, Phase.DESCEND,
+                              Phase.RETURN):
+            return False
+        base = obs.feet[self.swing.other]
+        weak = base.contact_force_n < self.cfg.peel_force_n or base.gap_m > self.cfg.peel_gap_m
+        self._weak_ticks = self._weak_ticks + 1 if weak else 0
+        return self._weak_ticks >= self.cfg.peel_ticks
+
     def update(self, obs: Observation) -> Command:
         cfg = self.cfg
         if self._q is None:
             self._q = np.asarray(obs.joint_pos_rad, float)
+        if self._base_peeling(obs):
+            self.aborted = True
+            self.abort_reason = self.abort_reason or "base foot losing its grip: arm stopped"
+            self._q = np.asarray(obs.joint_pos_rad, float)
+            self.modes[self.swing.other] = T
+            self._enter(Phase.DONE, obs, "stopped: base foot losing its grip")
+            return self._cmd(self._q)
         p = self.phase
         if p is Phase.DRIVE:
             return self._drive(obs)

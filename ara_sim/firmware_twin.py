@@ -1,8 +1,9 @@
 """The firmware twin: an emulated Arduino speaking docs/protocol.md on a pseudo-terminal.
 
 It runs lock-step with the host: `run_period()` takes the host's frames of this control period
-from the pty, runs the firmware's 1 ms loop at every physics step (gap PID kp 40 1/s, ki 10
-1/s^2 on the range sensor driving the lift at up to its lead-screw speed; the wheel loop; the
+from the pty, runs the firmware's 1 ms loop at every physics step (the lab's gap PID kp 40, ki 10:
+error in mm from the range sensor, output in % of the lift motor's duty, 100 % being the lead
+screw's 20 mm/s, so kp is 8 1/s on the lift; the wheel loop; the
 watchdog; the arm servos of `DynamixelTwin`), steps the `Twin`'s physics, and writes one
 TELEMETRY frame. Departures from the real board: the 1 ms loop runs at the physics step (4 ms
 by default); the wheel PI loop is MuJoCo's `intvelocity` actuator (kp on the integrated
@@ -63,8 +64,8 @@ class WireFaults:
 class FirmwareConfig:
     baud: int = 1_000_000
     watchdog_s: float = 0.04  # two missed COMMANDs
-    gap_kp_per_s: float = 40.0
-    gap_ki_per_s2: float = 10.0
+    gap_kp_pct_per_mm: float = 40.0  # lab PID: % duty per mm of gap error (8 1/s at 20 mm/s)
+    gap_ki_pct_per_mm_s: float = 10.0  # % duty per mm s
     stopped_rad_s: float = 0.05  # wheel speed counted as stopped
     brake_rad_s2: float = 200.0  # watchdog stop: set-point ramp (the driving slew is 40)
     rx_wait_s: float = 0.1  # wall time to wait for the host's frame of a period
@@ -291,13 +292,14 @@ class FirmwareTwin:
         v_max = ll.lift_speed_m_s
         gap = tw.measured_gap(k)
         if self.modes[k] is MagnetMode.UNTOUCHED and 0.0 <= gap < 0.01 and abs(z - nominal) < 0.003:
-            error = ll.lift_untouched_m - gap
-            self._gap_int[k] += error * dt
-            v = cfg.gap_kp_per_s * error + cfg.gap_ki_per_s2 * self._gap_int[k]
-            if abs(v) > v_max:  # saturated: do not wind up
-                self._gap_int[k] -= error * dt
-                v = float(np.sign(v)) * v_max
-            z_new = z + v * dt
+            # the lab's PID: error in mm, output in % of the L298N's duty (100 % = v_max)
+            error_mm = (ll.lift_untouched_m - gap) * 1000.0
+            self._gap_int[k] += error_mm * dt
+            duty = cfg.gap_kp_pct_per_mm * error_mm + cfg.gap_ki_pct_per_mm_s * self._gap_int[k]
+            if abs(duty) > 100.0:  # saturated: do not wind up
+                self._gap_int[k] -= error_mm * dt
+                duty = float(np.sign(duty)) * 100.0
+            z_new = z + duty / 100.0 * v_max * dt
         else:
             self._gap_int[k] = 0.0
             z_new = z + float(np.clip(nominal - z, -v_max * dt, v_max * dt))

@@ -2,8 +2,8 @@
 //
 // Per foot: two wheel DC motors on an L298N with quadrature encoders, one lead-screw lift for
 // the magnet array on an L298N channel with its own encoder, a VL6180X range sensor under the
-// array (scalar Kalman filter) and an MPU-6050 IMU. A 1 ms loop runs the gap PID (kp 40 1/s,
-// ki 10 1/s^2, output: lift speed, saturated at the lead screw's 20 mm/s), the wheel PI loops
+// array (scalar Kalman filter) and an MPU-6050 IMU. A 1 ms loop runs the gap PID (kp 40 % per
+// mm, ki 10 % per mm s: error in mm, output in % of the lift motor's duty), the wheel PI loops
 // and the watchdog; TELEMETRY goes out every 20 ms. The frame codec and the watchdog are
 // src/link (plain C++, unit-tested on the host). Libraries: Adafruit_VL6180X, Wire.
 #include <Adafruit_VL6180X.h>
@@ -17,7 +17,7 @@ const uint32_t kBaud = 1000000;
 const uint32_t kWatchdogMs = 40;  // two missed COMMANDs
 const uint32_t kTelemetryMs = 20;
 const float kDt = 0.001f;                // control loop period [s]
-const float kGapKp = 40.0f, kGapKi = 10.0f;
+const float kGapKp = 40.0f, kGapKi = 10.0f;  // % duty per mm, % duty per mm s
 const float kLiftSpeedMax = 0.02f;       // [m/s]
 const float kLiftHeight[3] = {-0.0005f, 0.001f, 0.012f};  // touched, untouched, released [m]
 const float kGapTarget = 0.001f;         // untouched: 1 mm above the steel [m]
@@ -89,10 +89,11 @@ void lift_loop(int k) {
   float nominal = kLiftHeight[mode[k]];
   float v;
   if (mode[k] == ara::kUntouched && gap_valid[k] && fabs(z - nominal) < 0.003f) {
-    float e = kGapTarget - gap_est[k];
-    gap_int[k] += e * kDt;
-    v = kGapKp * e + kGapKi * gap_int[k];
-    if (fabs(v) > kLiftSpeedMax) { gap_int[k] -= e * kDt; v = copysign(kLiftSpeedMax, v); }
+    float e_mm = (kGapTarget - gap_est[k]) * 1000.0f;
+    gap_int[k] += e_mm * kDt;
+    float duty = kGapKp * e_mm + kGapKi * gap_int[k];  // [%]
+    if (fabs(duty) > 100.0f) { gap_int[k] -= e_mm * kDt; duty = copysign(100.0f, duty); }
+    v = duty / 100.0f * kLiftSpeedMax;
   } else {
     gap_int[k] = 0.0f;
     v = constrain((nominal - z) / kDt, -kLiftSpeedMax, kLiftSpeedMax);

@@ -101,6 +101,7 @@ def test_serial_observation_matches_the_physics():
         for k, foot in enumerate(obs.feet):
             assert foot.gap_m == pytest.approx(tw.measured_gap(k), abs=1e-6)  # binary32
             assert foot.magnet_mode is MagnetMode.UNTOUCHED
+            assert foot.gap_m == pytest.approx(0.001, abs=5e-5)  # the gap PID holds 1 mm
     finally:
         backend.close()
 

@@ -3,16 +3,18 @@
 Not in the thesis; it replaces the EM-GMM sweep of Algorithm 3 (see `segmentation.py` for why).
 Flat bars are strips of constant width, so the decomposition fits them as such:
 
-1. estimate the widest bar from the distance transform of the cloud's occupancy raster;
-2. sequential RANSAC of strips: the line (through two random points) whose band of that width
-   holds the most unclaimed points is refined (principal axis, centre and width from the
-   histogram across it, extent as the longest gap-free run along it); its points are claimed;
-   repeat while a strip holds at least `min_support` bar widths squared of points;
-3. cross areas are the overlaps of two strips (merged when they touch, convex hull), as a
-   junction is where two bars' steel overlaps;
-4. each strip less the cross areas splits along its axis into bar members; scraps shorter than
-   half a width join the nearest cluster, and unclaimed points take their nearest
-   neighbour's cluster.
+1. candidate strips: lines fitted by RANSAC to the ridge of the occupancy raster's distance
+   transform (bar centre lines, half-width = ridge value), and pairs of long, parallel, facing
+   edges of the outline (a bar's two sides); each candidate's extent is the longest gap-free
+   run of points along it;
+2. strips are chosen greedily by the points they hold that no chosen strip holds yet, times
+   their fill squared, while they hold at least half a width squared of points;
+3. a strip that runs into the middle of another ends at that one's centre line;
+4. cross areas are the overlaps of two strips (each reaching across the bar it ends in),
+   merged when close, convex hull, as a junction is where two bars' steel overlaps;
+5. each strip less the cross areas splits at gaps and at junction centres into bar members;
+   scraps (shorter than half a width, or a quarter of a width squared of points) and
+   unclaimed points take their nearest neighbour's cluster.
 
 Seeded: the same seed gives the same decomposition.
 """
@@ -86,30 +88,34 @@ def decompose(
     candidates += [c for c in _edge_strips(xy, w, cell_m) if _fill(xy, c, cell_m) >= 0.75]
     density = len(xy) / _occupied_area(xy, cell_m)
     min_points = 0.5 * w * w * density
-    strips = _clip_ends(xy, _greedy(xy, candidates, min_points, cell_m), cell_m)
+    strips, reach = _clip_ends(xy, _greedy(xy, candidates, min_points, cell_m), cell_m)
     claimed = np.full(len(xy), -1)
     kept: list[Strip] = []
-    for strip in strips:
+    spans: list[Strip] = []
+    for strip, span in zip(strips, reach, strict=True):
         mine = (claimed < 0) & _in_strip(xy, strip, 1.5 * cell_m)
         if mine.sum() >= min_points:
             claimed[mine] = len(kept)
             kept.append(strip)
-    return _label(xy, claimed, kept, cell_m, density)
+            spans.append(span)
+    return _label(xy, claimed, kept, spans, cell_m, density)
 
 
 def _greedy(xy: np.ndarray, candidates: list[Strip], min_points: float, cell: float):
-    """Strips in turn by the number of points they hold that no chosen strip holds yet."""
+    """Strips in turn by the points they hold that no chosen strip holds yet, times their fill
+    squared (a strip wider than its bar, or across two bars, is poorly filled)."""
     inside = [_in_strip(xy, c, 1.5 * cell) for c in candidates]
+    fills = [_fill(xy, c, cell) for c in candidates]
     free = np.ones(len(xy), dtype=bool)
     chosen: list[Strip] = []
     while inside:
-        support = [int((m & free).sum()) for m in inside]
-        k = int(np.argmax(support))
+        support = np.array([int((m & free).sum()) for m in inside])
+        k = int(np.argmax(support * np.asarray(fills) ** 2))
         if support[k] < min_points:
             break
         chosen.append(candidates[k])
         free &= ~inside[k]
-        del inside[k], candidates[k]
+        del inside[k], candidates[k], fills[k]
     return chosen
 
 
@@ -149,7 +155,9 @@ def _edge_strips(xy: np.ndarray, w: float, cell: float) -> list[Strip]:
     return out
 
 
-def _clip_ends(xy: np.ndarray, strips: list[Strip], cell: float) -> list[Strip]:
+def _clip_ends(
+    xy: np.ndarray, strips: list[Strip], cell: float
+) -> tuple[list[Strip], list[Strip]]:
     """End each strip that runs into the middle of another at that one's centre line.
 
     A bar butting into (or laid over) a through bar shows as a strip reaching the far edge of
@@ -157,7 +165,8 @@ def _clip_ends(xy: np.ndarray, strips: list[Strip], cell: float) -> list[Strip]:
     centre line is the through bar's. A strip ends in another if its shorter part past the
     other's centre line has 75 % of its points inside the other; where two strips would end in
     each other (bars meeting at a shallow angle) only the more covered one is cut. Ends at
-    another's own end (an L) are kept.
+    another's own end (an L) are kept. Returns the cut strips, and the same strips cut at the
+    other's far edge instead (they span the junction, for the cross areas).
     """
     clips: dict[tuple[int, int], tuple[str, float, float]] = {}
     for i, a in enumerate(strips):
@@ -177,18 +186,23 @@ def _clip_ends(xy: np.ndarray, strips: list[Strip], cell: float) -> list[Strip]:
             cover = _covered(xy, a, lo, hi, rect)
             if cover >= 0.75:
                 clips[(i, j)] = (end, float(s_x), cover)
-    out = []
+    out, reach = [], []
     for i, a in enumerate(strips):
         s0, s1 = a.s0_m, a.s1_m
+        r0, r1 = a.s0_m, a.s1_m
         for (p, q), (end, s_x, cover) in clips.items():
             if p != i or ((q, p) in clips and clips[(q, p)][2] > cover):
                 continue
+            b = strips[q]
+            sin = abs(a.direction[0] * b.direction[1] - a.direction[1] * b.direction[0])
+            far = b.width_m / 2 / sin  # from b's centre line to its far edge, along a
             if end == "s0":
-                s0 = max(s0, s_x)
+                s0, r0 = max(s0, s_x), max(r0, s_x - far)
             else:
-                s1 = min(s1, s_x)
+                s1, r1 = min(s1, s_x), min(r1, s_x + far)
         out.append(Strip(a.point, a.direction, a.width_m, float(s0), float(s1)))
-    return out
+        reach.append(Strip(a.point, a.direction, a.width_m, float(r0), float(r1)))
+    return out, reach
 
 
 def _covered(xy: np.ndarray, a: Strip, s0: float, s1: float, rect: Polygon) -> float:
@@ -312,10 +326,10 @@ def _along_extent(xy, p, d, width, cell) -> tuple[float, float]:
     return float(s[starts[j]]), float(s[stops[j]])
 
 
-def _label(xy, claimed, strips, cell, density) -> tuple[np.ndarray, list[str]]:
+def _label(xy, claimed, strips, spans, cell, density) -> tuple[np.ndarray, list[str]]:
     labels = np.full(len(xy), -1)
     kinds: list[str] = []
-    rects = [s.polygon() for s in strips]
+    rects = [s.polygon() for s in spans]  # strips reaching across the bars they end in
     pieces = []
     for i in range(len(strips)):
         for j in range(i + 1, len(strips)):

@@ -26,7 +26,7 @@ def success_rate(shape: str, mode: str, seeds=SEEDS) -> tuple[float, list]:
 @pytest.mark.parametrize("shape", [
     "cross", "l", "i", "t",
     pytest.param("k", marks=pytest.mark.xfail(
-        strict=True, reason="improved mode matches about 74 % of K scenes (bars meeting at "
+        strict=True, reason="improved mode matches about 86 % of K scenes (bars meeting at "
         "35-60 degrees); below the 95 % target")),
 ])
 def test_improved_mode_matches_truth(shape):

@@ -45,7 +45,7 @@ class JumpConfig:
     segment_timeout_s: float = 12.0
     settle_s: float = 0.6
     drive_speed_m_s: float = 0.08
-    peel_force_n: float = 800.0  # base array force below this while swinging: stop the arm
+    peel_fraction: float = 0.55  # base force below this share of its force at clamping: stop
     peel_gap_m: float = 0.0015
     peel_ticks: int = 3  # consecutive ticks: a real peel builds up, a transient does not
 
@@ -124,6 +124,7 @@ class InchwormJump:
         self.pose[Foot.REAR][0, 3] = -self.geo.foot_spacing_m
         self._segment: tuple[np.ndarray, np.ndarray, float] | None = None
         self._weak_ticks = 0
+        self._clamp_force = 0.0
         self._lift_off: np.ndarray | None = None
         self._returning = False
 
@@ -195,11 +196,17 @@ class InchwormJump:
     # ------------------------------------------------------------------ the loop
     def _base_peeling(self, obs: Observation) -> bool:
         """The clamped foot is losing its grip (the arm is prying it off): stop at once."""
-        if self.phase not in (Phase.LIFT, Phase.TRANSFER, Phase.APPROACH, Phase.DESCEND,
-                              Phase.RETURN):
+        if self.phase not in (
+            Phase.LIFT,
+            Phase.TRANSFER,
+            Phase.APPROACH,
+            Phase.DESCEND,
+            Phase.RETURN,
+        ):
             return False
         base = obs.feet[self.swing.other]
-        weak = base.contact_force_n < self.cfg.peel_force_n or base.gap_m > self.cfg.peel_gap_m
+        floor = max(self.cfg.confirm_force_n, self.cfg.peel_fraction * self._clamp_force)
+        weak = base.contact_force_n < floor or base.gap_m > self.cfg.peel_gap_m
         self._weak_ticks = self._weak_ticks + 1 if weak else 0
         return self._weak_ticks >= self.cfg.peel_ticks
 
@@ -221,6 +228,7 @@ class InchwormJump:
             base = self.swing.other
             self.modes[base] = T
             if self.adhered(obs, base):
+                self._clamp_force = obs.feet[base].contact_force_n
                 self._enter(Phase.RELEASE, obs, f"{base.name.lower()} confirmed")
                 self.modes[self.swing] = R
             elif self._elapsed(obs) > cfg.confirm_timeout_s:

@@ -22,6 +22,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="sim",
         help="in-process twin (sim) or the serial firmware twin",
     )
+    p.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="inject a fault inside the twin (repeatable): depth-noise-x3, "
+        "missing-pixels-20, extrinsics-off, weak-magnet",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -39,7 +47,10 @@ def run(args: argparse.Namespace) -> int:
         if not args.record.endswith(".rrd"):
             raise ConfigError(f"--record expects a .rrd file, got {args.record!r}")
         check_writable(args.record)
-    result = scenario.run(RunOptions(seed=args.seed, record=args.record, backend=args.backend))
+    options = RunOptions(
+        seed=args.seed, record=args.record, backend=args.backend, faults=tuple(args.fault)
+    )
+    result = scenario.run(options)
     if args.json:
         print_json(result)
     else:

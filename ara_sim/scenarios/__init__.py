@@ -14,11 +14,25 @@ from dataclasses import dataclass
 from ara_sim import ConfigError
 
 
+FAULTS = {
+    "depth-noise-x3": "depth noise three times the Xtion's",
+    "missing-pixels-20": "20 % of depth pixels missing",
+    "extrinsics-off": "camera extrinsics wrong by 2 deg and 1 cm",
+    "weak-magnet": "the rear magnet array at 50 % force",
+}
+
+
 @dataclass(frozen=True)
 class RunOptions:
     seed: int = 0
     record: str | None = None
     backend: str = "sim"
+    faults: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        unknown = [f for f in self.faults if f not in FAULTS]
+        if unknown:
+            raise ConfigError(f"unknown fault {unknown[0]!r} (choose from {', '.join(FAULTS)})")
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ yet: their plans are built (planners.jump) but not yet executed reliably.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -18,12 +19,35 @@ from ara_sim.record import Recorder
 from ara_sim.runner import run_loop
 from ara_sim.scenarios import RunOptions, register
 from ara_sim.sim_backend import SimConfig
+from ara_sim.xtion import XtionModel
 from controllers.hardware import MagnetMode
 from controllers.jump_mission import JumpMission
 from controllers.safety import Guarded
 from scenes.catalog import build_scene
 
 MAX_TIME_S = 90.0
+
+
+def fault_config(options: RunOptions) -> SimConfig:
+    """The twin's configuration with the requested faults injected."""
+    sensor = XtionModel()
+    if "depth-noise-x3" in options.faults:
+        sensor = replace(sensor, noise_scale=3.0)
+    if "missing-pixels-20" in options.faults:
+        sensor = replace(sensor, dropout=0.2)
+    scale = (1.0, 0.5) if "weak-magnet" in options.faults else (1.0, 1.0)
+    return SimConfig(
+        seed=options.seed, camera=True, camera_rate_hz=2.0, sensor=sensor, magnet_scale=scale
+    )
+
+
+def extrinsics_error(angle_deg: float, offset_m: float) -> np.ndarray:
+    """A calibration error: rotation about the camera's lateral axis plus a shift."""
+    a = np.radians(angle_deg)
+    t = np.eye(4)
+    t[:3, :3] = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+    t[:3, 3] = [offset_m, 0.0, 0.0]
+    return t
 
 
 def _on_face(twin, surface, k: int, tol_m: float = 0.006) -> bool:
@@ -34,10 +58,11 @@ def _on_face(twin, surface, k: int, tol_m: float = 0.006) -> bool:
 
 def run_jump(fixture: str, options: RunOptions) -> dict:
     spec = build_scene(fixture, options.seed)
-    config = SimConfig(seed=options.seed, camera=True, camera_rate_hz=2.0)
-    backend = make_backend(options.backend, spec, config)
+    backend = make_backend(options.backend, spec, fault_config(options))
     backend.activate()
     twin = backend.twin
+    if "extrinsics-off" in options.faults:
+        backend.camera.extrinsics_error = extrinsics_error(2.0, 0.01)
     recorder = (
         Recorder(options.record, twin, f"jump-{fixture}", options.seed) if options.record else None
     )
@@ -61,6 +86,7 @@ def run_jump(fixture: str, options: RunOptions) -> dict:
         s for s in spec.truth.steel_surfaces if s.name == spec.truth.extras["target_surface"]
     )
     feet_on_target = [_on_face(twin, target, k) for k in (0, 1)]
+    feet_on_steel = [any(_on_face(twin, s, k) for s in spec.truth.steel_surfaces) for k in (0, 1)]
     mobile = all(m is MagnetMode.UNTOUCHED for m in twin.modes)
     safety = backend.safety
     warnings = backend.warnings()
@@ -79,6 +105,7 @@ def run_jump(fixture: str, options: RunOptions) -> dict:
     return {
         "scenario": f"jump-{fixture}",
         "seed": options.seed,
+        "faults": list(options.faults),
         "success": bool(success),
         "falls": safety.falls,
         "safety_violations": safety.total_violations,
@@ -93,6 +120,8 @@ def run_jump(fixture: str, options: RunOptions) -> dict:
         ),
         "steps": len(mission.plan.steps) if mission.plan else 0,
         "feet_on_target": feet_on_target,
+        "feet_on_steel": feet_on_steel,
+        "modes": [m.value for m in twin.modes],
         "coverage": None,
         "route_length_m": None,
         "plan_wall_s": mission.plan_wall_s,

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 from ara_sim import ConfigError
 
-
 FAULTS = {
     "depth-noise-x3": "depth noise three times the Xtion's",
     "missing-pixels-20": "20 % of depth pixels missing",

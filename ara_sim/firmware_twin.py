@@ -1,19 +1,20 @@
 """The firmware twin: an emulated Arduino speaking docs/protocol.md on a pseudo-terminal.
 
 It runs lock-step with the host: `run_period()` takes the host's frames of this control period
-from the pty, runs the firmware's 1 ms loop at every physics step (the lab's gap PID kp 40, ki 10:
-error in mm from the range sensor, output in % of the lift motor's duty, 100 % being the lead
-screw's 20 mm/s, so kp is 8 1/s on the lift; the wheel loop; the
-watchdog; the arm servos of `DynamixelTwin`), steps the `Twin`'s physics, and writes one
+from the pty, advances the arm servos of `DynamixelTwin` by one period, runs the firmware's
+1 ms loop at every physics step (the lab's gap PID kp 40, ki 10: error in mm from the range
+sensor, output in % of the lift motor's duty, 100 % being the lead screw's 20 mm/s, so kp acts
+as 8 1/s on the lift; the wheel loop; the watchdog), steps the `Twin`'s physics, and writes one
 TELEMETRY frame. Departures from the real board: the 1 ms loop runs at the physics step (4 ms
-by default); the wheel PI loop is MuJoCo's `intvelocity` actuator (kp on the integrated
-set-point error is the PI's integral term, kv its proportional term), fed a set-point ramped
-at the firmware's 40 rad/s^2 slew limit.
+by default); the servos' set-points move once per control period, as their goals arrive (and
+as in the in-process twin); the wheel PI loop is MuJoCo's `intvelocity` actuator (kp on the
+integrated set-point error is the PI's integral term, kv its proportional term), fed a
+set-point ramped at the firmware's 40 rad/s^2 slew limit.
 
 Watchdog: when no valid host frame has arrived for `watchdog_s` (40 ms) the firmware brakes the
-wheels (set-points ramped to zero at 150 rad/s^2) and keeps both arrays in the
-mode they are in: link loss never releases a foot. Faults on the wire (`WireFaults`) are
-applied to whole frames at this end, seeded, so a faulty run is as reproducible as a clean one.
+wheels (set-points ramped to zero at 200 rad/s^2) and keeps both arrays in the mode they are
+in: link loss never releases a foot. Faults on the wire (`WireFaults`) are applied to whole
+frames at this end, seeded, so a faulty run is as reproducible as a clean one.
 """
 
 from __future__ import annotations
@@ -247,6 +248,9 @@ class FirmwareTwin:
             self._plug()
         if self._master is not None:
             self._receive(self.config.rx_wait_s)
+        tw = self.twin
+        # the servos' profile generators advance once per period, as their goals arrive
+        tw.data.ctrl[tw.joint_act] = self.servos.step(self.steps * tw.model.opt.timestep)
         for _ in range(self.steps):
             self._firmware_step()
         d = self.twin.data
@@ -279,7 +283,6 @@ class FirmwareTwin:
         for k in range(2):
             self._lift_step(k, dt)
         tw.modes = list(self.modes)
-        d.ctrl[tw.joint_act] = self.servos.step(dt)
         tw.magnets.update(d)
         mujoco.mj_step(m, d)
 

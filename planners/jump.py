@@ -153,7 +153,8 @@ def surfaces_from_cloud(
         near[plane.inliers] = True
         taken |= near
         inl = pts[near]
-        outline = outline_polygon(to_plane_2d(inl, plane.centroid, n), voxel_m, fill_neighbours=4)
+        # 2 cm cells: far from the camera, grazing pixels land more than a voxel apart
+        outline = outline_polygon(to_plane_2d(inl, plane.centroid, n), 2 * voxel_m, fill_neighbours=4)
         if outline.is_empty:
             continue
         # one plane may hold several separate pieces of steel (two flanges across a gap)
@@ -429,7 +430,7 @@ def _plan_walk(
 
     def clear(a: np.ndarray, b: np.ndarray) -> bool:
         d = np.abs(a[:3, 3] - b[:3, 3])
-        return d[0] >= FOOT_LENGTH_M + 0.02 or d[1] >= FOOT_WIDTH_M + 0.02
+        return d[0] >= FOOT_LENGTH_M + 0.01 or d[1] >= FOOT_WIDTH_M + 0.01
 
     front0, rear0 = robot_at(d_max, cfg.spacing_m)
     xf, yf = front0[0, 3], front0[1, 3]

@@ -135,12 +135,14 @@ def build_fixture(name: str, seed: int = 0) -> SceneSpec:
         else:
             dz = -0.07 if name == "step-down" else 0.07
             gap = float(rng.uniform(0.0, 0.02))
+            # 1.1 m long: room for the whole robot in its mobile configuration (0.71 m) even
+            # where the step's edge hides the near part of a lower slab from the camera
             _slab(
                 pieces,
                 surfaces,
                 "target_slab",
-                (0.15 + gap + 0.4, 0.0),
-                (0.4, 0.4),
+                (0.15 + gap + 0.55, 0.0),
+                (0.55, 0.4),
                 floor_top + dz,
                 t,
             )

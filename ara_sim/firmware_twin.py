@@ -112,6 +112,7 @@ class FirmwareTwin:
         self._tx_seq = 0
         self._stop_pending = False
         self._running = False  # set by the first run_period()
+        self._boot_body: bytes | None = None
         self._trip_speed = np.zeros(len(WHEELS))
         self._stopped = np.zeros(len(WHEELS), bool)
         self._gap_int = np.zeros(2)
@@ -231,11 +232,17 @@ class FirmwareTwin:
         return valid
 
     def serve_idle(self, wait_s: float = 0.02) -> None:
-        """Answer a host HEARTBEAT at once with TELEMETRY (start-up handshake, no physics)."""
+        """Answer a host HEARTBEAT at once with TELEMETRY (start-up handshake, no physics).
+
+        The first answer's sensor readings (their noise drawn once) are repeated for every
+        later heartbeat, so the noise sequence does not depend on how many the host sent.
+        """
         if self._master is None:
             return
         if self._receive(wait_s):
-            self._send_telemetry(noise=False)
+            if self._boot_body is None:
+                self._boot_body = self.telemetry(noise=True).pack()
+            self._send_telemetry(self._boot_body)
 
     # ------------------------------------------------------------------ the period
     def run_period(self) -> None:
@@ -256,7 +263,7 @@ class FirmwareTwin:
         d = self.twin.data
         self.servos.publish(d.qpos[self.twin.joint_qadr], d.qvel[self.twin.joint_vadr])
         if self._master is not None:
-            self._send_telemetry(noise=True)
+            self._send_telemetry(self.telemetry(noise=True).pack())
 
     def _firmware_step(self) -> None:
         tw, m, d, cfg = self.twin, self.twin.model, self.twin.data, self.config
@@ -360,9 +367,8 @@ class FirmwareTwin:
             imu_accel_m_s2=tuple(float(v) for k in range(2) for v in sd[a["acc"][k] :][:3]),
         )
 
-    def _send_telemetry(self, noise: bool) -> None:
+    def _send_telemetry(self, body: bytes) -> None:
         now = self.twin.time_s
-        body = self.telemetry(noise).pack()
         seq = self._tx_seq
         self._tx_seq = (seq + 1) % 256
         frame = encode_frame(MsgType.TELEMETRY, seq, body)

@@ -89,17 +89,29 @@ def packet(dxl_id: int, instruction: int, params: bytes) -> bytes:
 class DynamixelTwin:
     """Servos 1-6 behind a pty: `path` is the slave device the host opens."""
 
-    def __init__(self, q0_rad: np.ndarray):
+    def __init__(
+        self,
+        q0_rad: np.ndarray,
+        present_rad: np.ndarray | None = None,
+        torque_on: bool = False,
+    ):
+        """Servos with goal and set-point `q0_rad`, at `present_rad` (default: the goal).
+
+        `torque_on=True` models servos that are already powered and holding their goal (the
+        twin's arm after it settled in its home pose).
+        """
         self.table = {i: bytearray(TABLE_BYTES) for i in SERVO_IDS}
         for i, q in zip(SERVO_IDS, q0_rad, strict=True):
             t = self.table[i]
             t[0:2] = MODELS[i].to_bytes(2, "little")
             t[6] = FIRMWARE_VERSION
             t[7] = i
+            t[ADDR_TORQUE_ENABLE] = int(torque_on)
             t[ADDR_GOAL_POSITION : ADDR_GOAL_POSITION + 4] = _u32(rad_to_pulse(q))
         self.setpoint = np.asarray(q0_rad, float).copy()
         self.lock = threading.Lock()
-        self.publish(self.setpoint, np.zeros_like(self.setpoint))
+        present = self.setpoint if present_rad is None else np.asarray(present_rad, float)
+        self.publish(present, np.zeros_like(self.setpoint))
         self.crc_errors = 0
         self.packets = 0
         self._master, slave = os.openpty()

@@ -66,7 +66,10 @@ class SerialTwinBackend:
         self.sim.configure()
         tw = self.twin
         try:
-            self.servos = DynamixelTwin(tw.data.qpos[tw.joint_qadr].copy())
+            # powered servos holding the home pose the twin settled in (as SimBackend's arm)
+            self.servos = DynamixelTwin(
+                tw.data.ctrl[tw.joint_act].copy(), tw.data.qpos[tw.joint_qadr].copy(), True
+            )
             self.firmware = FirmwareTwin(
                 tw,
                 self.servos,

@@ -136,6 +136,17 @@ class DynamixelBus:
             )
             raise BackendError(f"Dynamixel ID {dxl_id}: {what} failed ({detail})")
 
+    def torque_enabled(self) -> tuple[bool, ...]:
+        """Torque Enable of every servo, in ID order."""
+        out = []
+        for dxl_id in self.ids:
+            value, result, error = self._retry(
+                lambda i=dxl_id: self.packet.read1ByteTxRx(self.port, i, ADDR_TORQUE_ENABLE)
+            )
+            self._check(dxl_id, result, error, "torque read")
+            out.append(bool(value))
+        return tuple(out)
+
     def set_torque(self, on: bool) -> None:
         for dxl_id in self.ids:
             result, error = self._retry(

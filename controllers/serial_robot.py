@@ -97,10 +97,11 @@ class RobotBackend:
     def activate(self) -> None:
         if self.bus.port is None:
             raise BackendError("activate() before configure()")
-        pos, _ = self.bus.read_state()
-        self.bus.write_goals(pos)  # hold where the arm is, then power it
-        self.bus.set_torque(True)
-        self.active = True
+        if not all(self.bus.torque_enabled()):  # unpowered arm: hold where it is, then power it
+            pos, _ = self.bus.read_state()
+            self.bus.write_goals(pos)
+            self.bus.set_torque(True)
+        self.active = True  # servos already powered keep holding their goals
 
     def deactivate(self) -> None:
         """Stop the wheels and keep the arrays and the arm as they are (torque stays on)."""

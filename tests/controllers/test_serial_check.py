@@ -14,6 +14,8 @@ from ara_sim.firmware_twin import FirmwareTwin
 from ara_sim.twin import Twin
 from scenes.fixtures import build_fixture
 
+robot_servos: list = []  # the servo twin behind the `robot` fixture
+
 
 @pytest.fixture(scope="module")
 def robot():
@@ -29,6 +31,7 @@ def robot():
 
     thread = threading.Thread(target=serve, daemon=True)
     thread.start()
+    robot_servos[:] = [servos]
     yield firmware.path, servos.path
     stop.set()
     thread.join()
@@ -73,3 +76,26 @@ def test_wrong_baud_rate(robot):
     arduino, dxl = robot
     one_line_error(check("--arduino", arduino, "--dynamixel", dxl, "--baud", "115200"), "baud")
     one_line_error(check("--arduino", arduino, "--baud", "12345"), "baud rate 12345")
+
+
+def test_robot_backend_powers_an_unpowered_arm_where_it_stands(robot):
+    """The real-robot lifecycle: goals = present positions, then torque on, then hold."""
+    from ara_sim.dynamixel_twin import ADDR_GOAL_POSITION, ADDR_TORQUE_ENABLE, _s32
+    from controllers.link_arduino import LinkConfig
+    from controllers.serial_robot import RobotBackend, RobotConfig
+
+    arduino, dxl = robot
+    backend = RobotBackend(RobotConfig(link=LinkConfig(url=arduino), dynamixel_url=dxl))
+    try:
+        backend.configure()
+        before, _ = backend.bus.read_state()
+        backend.activate()
+        assert backend.bus.torque_enabled() == (True,) * 6
+        servos = robot_servos[0]
+        goals = [
+            _s32(servos.table[i][ADDR_GOAL_POSITION : ADDR_GOAL_POSITION + 4]) for i in range(1, 7)
+        ]
+        assert all(servos.table[i][ADDR_TORQUE_ENABLE] == 1 for i in range(1, 7))
+        assert goals == [round(q / (2 * 3.141592653589793) * 1_003_846) for q in before]
+    finally:
+        backend.close()

@@ -8,8 +8,10 @@ differential IK in the loop (`controllers.arm_ik`), touches down, and confirms t
 before the next step may release anything. After the last step both arrays go untouched and the
 arm returns to the mobile pose.
 
-A touch-down that does not come in time, or an array that does not adhere (not steel), aborts:
-the foot goes back to where it lifted off and clamps there; nothing else is ever released.
+A touch-down that does not come in time aborts: the foot goes back to where it lifted off and
+clamps there; nothing else is ever released. An array that touches but does not adhere (not
+steel) stops the jump where it is, both arrays touched: moving on could pry the base foot off.
+So does a base foot that starts to lose its grip while the other swings.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ class JumpConfig:
     drive_speed_m_s: float = 0.08
     peel_fraction: float = 0.55  # base force below this share of its force at clamping: stop
     peel_gap_m: float = 0.0015
-    peel_ticks: int = 3  # consecutive ticks: a real peel builds up, a transient does not
+    peel_ticks: int = 2  # consecutive ticks: a real peel builds up, a transient does not
 
 
 class Phase(enum.Enum):
@@ -282,7 +284,13 @@ class InchwormJump:
             if self.adhered(obs, self.swing):
                 self._landed(obs)
             elif self._elapsed(obs) > cfg.confirm_timeout_s:
-                self._abort(obs, "target array did not adhere (not steel?)")
+                # In contact but not held: moving again could pry the base off. Stop here with
+                # both arrays touched (the base still holds) and report.
+                self.aborted = True
+                self.abort_reason = "target array did not adhere (not steel?): stopped"
+                self.modes = [T, T]
+                self._q = np.asarray(obs.joint_pos_rad, float)
+                self._enter(Phase.DONE, obs, self.abort_reason)
             return self._cmd(self._q)
         if p is Phase.RETURN:
             return self._return(obs)

@@ -6,6 +6,7 @@ description. `ara-sim scenarios` lists them; `ara-sim run NAME` runs one.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import pkgutil
 from collections.abc import Callable
@@ -50,6 +51,34 @@ def register(name: str, summary: str):
         return fn
 
     return wrap
+
+
+@contextlib.contextmanager
+def session(backend, options: RunOptions, name: str):
+    """Run a scenario's body with the backend active and, if asked, recording.
+
+    Yields the `Recorder` (or None). On success the safety events go into the recording and it
+    is moved into place; on any error it is dropped; the backend is always deactivated.
+    """
+    from ara_sim.record import Recorder
+
+    backend.activate()
+    recorder = (
+        Recorder(options.record, backend.twin, name, options.seed) if options.record else None
+    )
+    try:
+        yield recorder
+        if recorder is not None:
+            for event in backend.safety.events:
+                recorder.log_event(event.time_s, f"{event.kind}: {event.detail}", "WARN")
+            recorder.close()
+    except BaseException:
+        if recorder is not None:
+            recorder.abort()
+        raise
+    finally:
+        backend.deactivate()
+        backend.close()
 
 
 def all_scenarios() -> dict[str, Scenario]:

@@ -9,9 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from ara_sim.backends import make_backend
-from ara_sim.record import Recorder
 from ara_sim.runner import run_loop
-from ara_sim.scenarios import RunOptions, register
+from ara_sim.scenarios import RunOptions, register, session
 from ara_sim.sim_backend import SimConfig
 from controllers.drive import DriveConfig, DriveStraight
 from scenes.fixtures import build_fixture
@@ -26,31 +25,15 @@ def run(options: RunOptions) -> dict:
     # the drive needs no camera; a recording shows its view twice a second
     config = SimConfig(seed=options.seed, camera=options.record is not None, camera_rate_hz=2.0)
     backend = make_backend(options.backend, spec, config)
-    backend.activate()
     twin = backend.twin
-    recorder = (
-        Recorder(options.record, twin, "drive-wall", options.seed) if options.record else None
-    )
     controller = DriveStraight(DriveConfig(distance_m=DISTANCE_M, hold_s=HOLD_S))
-    start = twin.foot_pose(0)[0]
     up = np.array([0.0, 0.0, 1.0])
-    hold_start = None
-    try:
+    with session(backend, options, "drive-wall") as recorder:
+        start = twin.foot_pose(0)[0]
         drive = run_loop(backend, _UntilHold(controller), max_time_s=30.0, recorder=recorder)
         hold_start = twin.foot_pose(0)[0]
         hold = run_loop(backend, controller, max_time_s=HOLD_S + 1.0, recorder=recorder)
         end = twin.foot_pose(0)[0]
-        if recorder is not None:
-            for event in backend.safety.events:
-                recorder.log_event(event.time_s, f"{event.kind}: {event.detail}", "WARN")
-            recorder.close()
-    except BaseException:
-        if recorder is not None:
-            recorder.abort()
-        raise
-    finally:
-        backend.deactivate()
-        backend.close()
     distance = float((hold_start - start) @ up)
     creep_mm = float(np.linalg.norm(end - hold_start) * 1000.0)
     safety = backend.safety

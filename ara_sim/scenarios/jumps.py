@@ -15,9 +15,8 @@ from dataclasses import replace
 import numpy as np
 
 from ara_sim.backends import make_backend
-from ara_sim.record import Recorder
 from ara_sim.runner import run_loop
-from ara_sim.scenarios import RunOptions, register
+from ara_sim.scenarios import RunOptions, register, session
 from ara_sim.sim_backend import SimConfig
 from ara_sim.xtion import XtionModel
 from controllers.hardware import MagnetMode
@@ -59,29 +58,17 @@ def _on_face(twin, surface, k: int, tol_m: float = 0.006) -> bool:
 def run_jump(fixture: str, options: RunOptions) -> dict:
     spec = build_scene(fixture, options.seed)
     backend = make_backend(options.backend, spec, fault_config(options))
-    backend.activate()
     twin = backend.twin
     if "extrinsics-off" in options.faults:
         backend.camera.extrinsics_error = extrinsics_error(2.0, 0.01)
-    recorder = (
-        Recorder(options.record, twin, f"jump-{fixture}", options.seed) if options.record else None
-    )
     mission = JumpMission(backend.control_period_s, seed=options.seed)
+    guarded = Guarded(mission)
     start = time.perf_counter()
-    try:
-        guarded = Guarded(mission)
+    with session(backend, options, f"jump-{fixture}") as recorder:
         stats = run_loop(backend, guarded, MAX_TIME_S, recorder)
-        if recorder is not None:
-            for t, text in mission.jump.events if mission.jump else []:
+        if recorder is not None and mission.jump is not None:
+            for t, text in mission.jump.events:
                 recorder.log_event(t, text)
-            recorder.close()
-    except BaseException:
-        if recorder is not None:
-            recorder.abort()
-        raise
-    finally:
-        backend.deactivate()
-        backend.close()
     target = next(
         s for s in spec.truth.steel_surfaces if s.name == spec.truth.extras["target_surface"]
     )

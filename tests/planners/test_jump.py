@@ -7,7 +7,8 @@ from shapely.geometry import box
 from controllers.arm_ik import ArmIK
 from controllers.inchworm import IKReach
 from perception.boundary import to_plane_2d
-from planners.jump import Refusal, Surface, plan_jump
+from planners.jump import Refusal, plan_jump
+from planners.surfaces import Surface
 
 
 def plate(normal, origin, corners3d) -> Surface:

@@ -18,6 +18,10 @@ Departures from the thesis:
 - Neighbours must share a border at least `border_min_m` long (a corner contact between two
   arms of a cross is not a border: its edges would cross open space), and the contact distance
   grows with the cloud's point spacing (three median neighbour gaps at least).
+- Two bars that both border one cross area get no border vertex of their own: their contact
+  is the wedge beside the junction (a strip segmentation's bars touch there), its middle lies
+  off the steel or in the gap between the bars that the outline's closing fills, and the
+  junction already joins them. Bars with no common cross area (one bar split in two) keep it.
 - The line's intersection with the boundary is taken at the `end_quantile` quantiles of the
   cluster's points along the line (within a band around it), robust to noise and stray points.
 - Lines 12-18 read "add if farther than d_min from V[j]" inside the loop over j; the intent,
@@ -122,7 +126,7 @@ def build_graph(clusters: object, outline_xy: object,
     g = nx.Graph()
     for k, c in enumerate(clusters):
         g.add_node(k, pos=tuple(centres[k]), kind="centre", clusters=(int(c.id),))
-    wanted: list[tuple[int, int, tuple[int, ...]]] = []
+    borders: dict[tuple[int, int], np.ndarray] = {}
     for i in range(len(clusters)):
         for j in range(i + 1, len(clusters)):
             near = trees[j].query_ball_point(pts[i], touch, return_length=True) > 0
@@ -130,13 +134,16 @@ def build_graph(clusters: object, outline_xy: object,
                 continue
             near_j = trees[i].query_ball_point(pts[j], touch, return_length=True) > 0
             border = np.concatenate([pts[i][near], pts[j][near_j]])
-            if _extent(border) < p.border_min_m:
-                continue  # a corner contact, not a shared border
-            middle = border.mean(axis=0)
-            node = g.number_of_nodes()
-            g.add_node(node, pos=tuple(middle), kind="border",
-                       clusters=(int(clusters[i].id), int(clusters[j].id)))
-            wanted += [(i, node, (i, j)), (node, j, (i, j))]
+            if _extent(border) >= p.border_min_m:  # else a corner contact, not a shared border
+                borders[(i, j)] = border
+    wanted: list[tuple[int, int, tuple[int, ...]]] = []
+    for (i, j), border in borders.items():
+        if _beside_junction(i, j, borders, clusters):
+            continue
+        node = g.number_of_nodes()
+        g.add_node(node, pos=tuple(border.mean(axis=0)), kind="border",
+                   clusters=(int(clusters[i].id), int(clusters[j].id)))
+        wanted += [(i, node, (i, j)), (node, j, (i, j))]
     for k, c in enumerate(clusters):
         if c.kind != "bar":
             continue
@@ -164,6 +171,17 @@ def build_graph(clusters: object, outline_xy: object,
     g.remove_nodes_from([n for n in list(g.nodes) if g.degree(n) == 0 and g.number_of_nodes() > 1
                          and g.nodes[n]["kind"] != "centre"])
     return StructureGraph(g, tuple(dropped))
+
+
+def _beside_junction(i: int, j: int, borders: dict[tuple[int, int], np.ndarray],
+                     clusters: list) -> bool:
+    """True if bars i and j both border one cross area: their own contact is then the wedge
+    beside the junction, and the junction already joins them."""
+    if clusters[i].kind != "bar" or clusters[j].kind != "bar":
+        return False
+    return any(c.kind == "cross" and (min(i, k), max(i, k)) in borders
+               and (min(j, k), max(j, k)) in borders
+               for k, c in enumerate(clusters) if k not in (i, j))
 
 
 def _extent(xy: np.ndarray) -> float:

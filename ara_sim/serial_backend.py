@@ -61,6 +61,11 @@ class SerialTwinBackend:
     def safety(self):
         return self.sim.safety
 
+    @property
+    def camera(self):
+        """The twin's depth camera (scenarios may perturb it, e.g. its extrinsics)."""
+        return self.sim.camera
+
     # ------------------------------------------------------------------ lifecycle
     def configure(self) -> None:
         self.sim.configure()

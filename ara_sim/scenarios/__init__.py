@@ -60,17 +60,16 @@ def session(backend, options: RunOptions, name: str):
     Yields the `Recorder` (or None). On success the safety events go into the recording and it
     is moved into place; on any error it is dropped; the backend is always deactivated.
     """
-    from ara_sim.record import Recorder
-
     backend.activate()
-    recorder = (
-        Recorder(options.record, backend.twin, name, options.seed) if options.record else None
-    )
+    recorder = None
+    if options.record:
+        from ara_sim.record import Recorder  # rerun loads only when a run records
+
+        recorder = Recorder(options.record, backend.twin, name, options.seed)
     try:
         yield recorder
         if recorder is not None:
-            for event in backend.safety.events:
-                recorder.log_event(event.time_s, f"{event.kind}: {event.detail}", "WARN")
+            recorder.log_safety(backend.safety.events)
             recorder.close()
     except BaseException:
         if recorder is not None:

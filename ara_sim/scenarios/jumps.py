@@ -68,7 +68,7 @@ def run_jump(fixture: str, options: RunOptions) -> dict:
         stats = run_loop(backend, guarded, MAX_TIME_S, recorder)
         if recorder is not None and mission.jump is not None:
             for t, text in mission.jump.events:
-                recorder.log_event(t, text)
+                recorder.log_transition(t, "jump", text)
     target = next(
         s for s in spec.truth.steel_surfaces if s.name == spec.truth.extras["target_surface"]
     )

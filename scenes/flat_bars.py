@@ -237,8 +237,11 @@ def truth_from_bars(
                 uniq.append(q)
         for a, b in zip(uniq[:-1], uniq[1:], strict=True):
             u, v = node_id(a, nodes), node_id(b, nodes)
-            seg = BarRect(a, b, bar.width).polygon().intersection(rects[k]).difference(all_cross)
-            region = max(getattr(seg, "geoms", [seg]), key=lambda g: g.area)
+            # the member's rectangle lies inside its bar's by construction (intersecting the two
+            # nearly identical rectangles trips GEOS on their shared edges)
+            seg = BarRect(a, b, bar.width).polygon().difference(all_cross)
+            polys = [g for g in getattr(seg, "geoms", [seg]) if g.geom_type == "Polygon"]
+            region = max(polys, key=lambda g: g.area)
             bar_id = f"{bar_prefix}{len(truth_bars)}"
             truth_bars.append(
                 Bar(

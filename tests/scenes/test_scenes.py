@@ -164,3 +164,16 @@ def test_bad_parameters_are_refused():
         build_scene("k", 0, FlatBarParams(width_m=2.0))
     with pytest.raises(ConfigError):
         build_scene("wall", 0, FlatBarParams())
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_every_seed_builds_valid_members(shape):
+    # seeds 124 (T) and 190 (I) once tripped GEOS on rectangles sharing edges
+    from scenes.flat_bars import layout
+
+    for seed in range(0, 300, 1 if shape in ("t", "i") else 3):
+        _, truth = layout(shape, seed)
+        steel = Polygon([p[:2] for p in truth.steel_surfaces[0].outline]).buffer(1e-6)
+        for bar in truth.bars:
+            region = Polygon(bar.region)
+            assert region.is_valid and region.area > 0.01 and steel.contains(region)

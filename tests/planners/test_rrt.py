@@ -29,7 +29,9 @@ def test_route_members_get_valid_paths(shape):
         fs = FreeSpace(outline, footprint=fp)
         for bar in truth.bars:
             total += 1
-            path = plan_member(fs, bar.p0, bar.p1)
+            # a roomy time limit: this checks that paths exist and are valid, not speed (the
+            # bench measures that), and a loaded CI machine must not turn it into a coin toss
+            path = plan_member(fs, bar.p0, bar.p1, params=RRTParams(time_limit_s=5.0))
             if path is None:
                 continue
             found += 1

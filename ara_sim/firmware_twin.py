@@ -6,10 +6,10 @@ from the pty, advances the arm servos of `DynamixelTwin` by one period, runs the
 sensor, output in % of the lift motor's duty, 100 % being the lead screw's 20 mm/s, so kp acts
 as 8 1/s on the lift; the wheel loop; the watchdog), steps the `Twin`'s physics, and writes one
 TELEMETRY frame. Departures from the real board: the 1 ms loop runs at the physics step (4 ms
-by default); the servos' set-points move once per control period, as their goals arrive (and
-as in the in-process twin); the wheel PI loop is MuJoCo's `intvelocity` actuator (kp on the
-integrated set-point error is the PI's integral term, kv its proportional term), fed a
-set-point ramped at the firmware's 40 rad/s^2 slew limit.
+by default); the servos' set-points and the wheels' set-point slew (40 rad/s^2) move once per
+control period, as their goals arrive (and as in the in-process twin); the wheel PI loop is
+MuJoCo's `intvelocity` actuator (kp on the integrated set-point error is the PI's integral
+term, kv its proportional term).
 
 Watchdog: when no valid host frame has arrived for `watchdog_s` (40 ms) the firmware brakes the
 wheels (set-points ramped to zero at 200 rad/s^2) and keeps both arrays in the mode they are
@@ -256,8 +256,16 @@ class FirmwareTwin:
         if self._master is not None:
             self._receive(self.config.rx_wait_s)
         tw = self.twin
-        # the servos' profile generators advance once per period, as their goals arrive
-        tw.data.ctrl[tw.joint_act] = self.servos.step(self.steps * tw.model.opt.timestep)
+        # the servos' profile generators and the wheel set-point slew advance once per period,
+        # as their goals arrive
+        period = self.steps * tw.model.opt.timestep
+        tw.data.ctrl[tw.joint_act] = self.servos.step(period)
+        if not self.tripped:
+            wheels = tw.data.ctrl[tw.wheel_act]
+            max_dw = tw.low_level.wheel_accel_rad_s2 * period
+            tw.data.ctrl[tw.wheel_act] = wheels + np.clip(
+                self.wheel_target - wheels, -max_dw, max_dw
+            )
         for _ in range(self.steps):
             self._firmware_step()
         d = self.twin.data
@@ -267,7 +275,6 @@ class FirmwareTwin:
 
     def _firmware_step(self) -> None:
         tw, m, d, cfg = self.twin, self.twin.model, self.twin.data, self.config
-        ll = tw.low_level
         dt = m.opt.timestep
         since = tw.time_s - self.last_rx_s
         speed = d.qvel[self._wheel_vadr]
@@ -283,10 +290,10 @@ class FirmwareTwin:
             if self._stopped.all():
                 self.watchdog_stops_ms.append(since * 1000.0)
                 self._stop_pending = False
-        wheels = d.ctrl[tw.wheel_act]
-        accel = cfg.brake_rad_s2 if self.tripped else ll.wheel_accel_rad_s2
-        max_dw = accel * dt
-        d.ctrl[tw.wheel_act] = wheels + np.clip(self.wheel_target - wheels, -max_dw, max_dw)
+        if self.tripped:  # the brake ramps at every step; driving slews once per period
+            wheels = d.ctrl[tw.wheel_act]
+            max_dw = cfg.brake_rad_s2 * dt
+            d.ctrl[tw.wheel_act] = wheels + np.clip(-wheels, -max_dw, max_dw)
         for k in range(2):
             self._lift_step(k, dt)
         tw.modes = list(self.modes)

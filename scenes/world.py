@@ -112,26 +112,20 @@ def compose(
     getattr(root.visual, "global").offwidth = 640
     getattr(root.visual, "global").offheight = 480
 
-    steel = root.default.add("default", dclass="steel")
-    steel.geom.set_attributes(
-        contype=1,
-        conaffinity=6,
-        rgba=STEEL_RGBA,
-        friction=(0.8, 0.02, 0.001),
-        solref=(0.008, 1),
-        solimp=(0.99, 0.999, 0.001),
-        group=0,
-    )
-    other = root.default.add("default", dclass="nonsteel")
-    other.geom.set_attributes(
-        contype=1,
-        conaffinity=2,
-        rgba=GROUND_RGBA,
-        friction=(0.8, 0.02, 0.001),
-        solref=(0.008, 1),
-        solimp=(0.99, 0.999, 0.001),
-        group=0,
-    )
+    # steel carries the magnet bit (4) in its conaffinity; everything else only the robot's (2)
+    classes = {}
+    for name, affinity, rgba in (("steel", 6, STEEL_RGBA), ("nonsteel", 2, GROUND_RGBA)):
+        classes[name] = root.default.add("default", dclass=name)
+        classes[name].geom.set_attributes(
+            contype=1,
+            conaffinity=affinity,
+            rgba=rgba,
+            friction=(0.8, 0.02, 0.001),
+            solref=(0.008, 1),
+            solimp=(0.99, 0.999, 0.001),
+            group=0,
+        )
+    steel, other = classes["steel"], classes["nonsteel"]
     root.worldbody.add("light", name="sun", pos=(0, 0, 6), dir=(0.2, 0.1, -1), directional=True)
     if spec.ground:
         root.worldbody.add(

@@ -4,17 +4,22 @@ Not in the thesis; it replaces the EM-GMM sweep of Algorithm 3 (see `segmentatio
 Flat bars are strips of constant width, so the decomposition fits them as such:
 
 1. candidate strips: lines fitted by RANSAC to the ridge of the occupancy raster's distance
-   transform (bar centre lines, half-width = ridge value), and pairs of long, parallel, facing
-   edges of the outline (a bar's two sides); each candidate's extent is the longest gap-free
-   run of points along it;
+   transform (bar centre lines, half-width = ridge value), pairs of long, parallel, facing
+   edges of the outline (a bar's two sides), and single long edges with the steel's width
+   measured inward across them (a bar meeting others at shallow angles may show one side
+   only); each candidate's extent is the run of slices, grown from its core, that hold steel
+   across its width (a bar is full to its ends and through its junctions, a bar meeting it at
+   an angle only right at the junction), within the longest gap-free run of points along it;
 2. strips are chosen greedily by the points they hold that no chosen strip holds yet, times
-   their fill squared, while they hold at least half a width squared of points;
+   their fill squared, while they hold at least half a width squared of points; a strip
+   lying along a chosen one (within 15 degrees, overlapping) is a second fit of that bar;
 3. a strip that runs into the middle of another ends at that one's centre line;
 4. cross areas are the overlaps of two strips (each reaching across the bar it ends in),
    merged when close, convex hull, as a junction is where two bars' steel overlaps;
-5. each strip less the cross areas splits at gaps and at junction centres into bar members;
-   scraps (shorter than half a width, or a quarter of a width squared of points) and
-   unclaimed points take their nearest neighbour's cluster.
+5. points inside several strips go to the strip whose centre line is nearest; each strip
+   less the cross areas splits at gaps and at junction centres into bar members; scraps
+   (shorter than half a width, or a quarter of a width squared of points) and unclaimed
+   points take their nearest neighbour's cluster.
 
 Seeded: the same seed gives the same decomposition.
 """
@@ -86,6 +91,7 @@ def decompose(
         if strip is not None and _fill(xy, strip, cell_m) >= 0.6:
             candidates.append(strip)
     candidates += [c for c in _edge_strips(xy, w, cell_m) if _fill(xy, c, cell_m) >= 0.75]
+    candidates += [c for c in _side_strips(xy, w, cell_m) if _fill(xy, c, cell_m) >= 0.75]
     density = len(xy) / _occupied_area(xy, cell_m)
     min_points = 0.5 * w * w * density
     strips, reach = _clip_ends(xy, _greedy(xy, candidates, min_points, cell_m), cell_m)
@@ -98,7 +104,25 @@ def decompose(
             claimed[mine] = len(kept)
             kept.append(strip)
             spans.append(span)
+    claimed = _nearest_strip(xy, claimed, kept, 1.5 * cell_m)
     return _label(xy, claimed, kept, spans, cell_m, density)
+
+
+def _nearest_strip(xy, claimed, strips, tol) -> np.ndarray:
+    """Points inside several strips go to the one whose centre line is nearest relative to its
+    half-width (the greedy order would hand a through bar's end to a bar crossing it)."""
+    if not strips:
+        return claimed
+    depth = np.full((len(strips), len(xy)), np.inf)
+    for k, strip in enumerate(strips):
+        inside = _in_strip(xy, strip, tol)
+        t = np.abs((xy[inside] - strip.point) @ strip.normal)
+        depth[k, inside] = t / (strip.width_m / 2)
+    best = np.argmin(depth, axis=0)
+    several = (np.isfinite(depth).sum(axis=0) > 1) & (claimed >= 0)
+    out = claimed.copy()
+    out[several] = best[several]
+    return out
 
 
 def _greedy(xy: np.ndarray, candidates: list[Strip], min_points: float, cell: float):
@@ -113,10 +137,24 @@ def _greedy(xy: np.ndarray, candidates: list[Strip], min_points: float, cell: fl
         k = int(np.argmax(support * np.asarray(fills) ** 2))
         if support[k] < min_points:
             break
-        chosen.append(candidates[k])
-        free &= ~inside[k]
+        if not any(_same_bar(candidates[k], c) for c in chosen):
+            chosen.append(candidates[k])
+            free &= ~inside[k]
         del inside[k], candidates[k], fills[k]
     return chosen
+
+
+def _same_bar(a: Strip, b: Strip) -> bool:
+    """Whether strip `a` lies along `b` (within 15 degrees, its centre inside b's width, the
+    two overlapping along b): a second fit of one bar, not another bar (bars here meet at 35
+    degrees or more, and parallel bars lie apart)."""
+    if abs(a.direction @ b.direction) < np.cos(np.radians(15)):
+        return False
+    mid = a.point + a.direction * (a.s0_m + a.s1_m) / 2
+    if abs((mid - b.point) @ b.normal) > b.width_m / 2:
+        return False
+    ends = [(a.point + a.direction * e - b.point) @ b.direction for e in (a.s0_m, a.s1_m)]
+    return min(max(ends), b.s1_m) - max(min(ends), b.s0_m) > 0
 
 
 def _edge_strips(xy: np.ndarray, w: float, cell: float) -> list[Strip]:
@@ -152,6 +190,48 @@ def _edge_strips(xy: np.ndarray, w: float, cell: float) -> list[Strip]:
             s0, s1_ = max(s0, lo - 2 * width), min(s1_, hi + 2 * width)
             if s1_ - s0 >= width / 2:
                 out.append(Strip(centre, d, width, float(s0), float(s1_)))
+    return out
+
+
+def _side_strips(xy: np.ndarray, w: float, cell: float) -> list[Strip]:
+    """Strips along single long, straight edges of the outline, as wide as the steel measured
+    inward across the edge (the lower quartile along it: where another bar joins, the steel
+    runs on). A bar meeting others at shallow angles may show only one long side."""
+    outline = outline_polygon(xy, cell).simplify(1.5 * cell)
+    origin = xy.min(axis=0) - 2 * cell
+    ij = np.floor((xy - origin) / cell).astype(np.int64)
+    grid = np.zeros(tuple(ij.max(axis=0) + 3), dtype=bool)
+    grid[ij[:, 0], ij[:, 1]] = True
+    grid = ndimage.binary_closing(grid, structure=np.ones((3, 3), bool))
+    steps = np.arange(1, int(2.5 * w / (0.5 * cell)) + 1) * 0.5 * cell
+    out = []
+    for poly in getattr(outline, "geoms", [outline]):
+        if poly.is_empty:
+            continue
+        ring = np.asarray(shapely.geometry.polygon.orient(poly, 1.0).exterior.coords)
+        for a, b in zip(ring[:-1], ring[1:], strict=True):
+            length = float(np.linalg.norm(b - a))
+            if length < max(w, 4 * cell):
+                continue
+            d = (b - a) / length
+            n_in = np.array([-d[1], d[0]])  # counter-clockwise ring: the inside is on the left
+            u = np.linspace(0.15, 0.85, max(3, int(0.7 * length / cell)))
+            base = a + np.outer(u * length, d) + n_in * 0.5 * cell
+            pts = base[:, None, :] + steps[None, :, None] * n_in
+            k = np.floor((pts - origin) / cell).astype(np.int64)
+            ok = (k >= 0).all(axis=2) & (k[..., 0] < grid.shape[0]) & (k[..., 1] < grid.shape[1])
+            occ = np.zeros(ok.shape, dtype=bool)
+            occ[ok] = grid[k[ok][:, 0], k[ok][:, 1]]
+            run = np.where(occ.all(axis=1), steps.size, np.argmin(occ, axis=1))
+            width = float(np.percentile(run, 25)) * 0.5 * cell
+            if not 3 * cell <= width <= 2 * w:
+                continue
+            centre = a + n_in * width / 2
+            s0, s1 = _along_extent(xy, centre, d, width, cell)
+            f0, f1 = _full_run(xy, centre, d, width, cell, 0.15 * length, 0.85 * length)
+            s0, s1 = max(s0, f0), min(s1, f1)
+            if s1 - s0 >= width / 2:
+                out.append(Strip(centre, d, width, float(s0), float(s1)))
     return out
 
 
@@ -281,10 +361,39 @@ def _fit_strip(
         c = c_new
         ridge_s = (centres - c) @ d
     s0, s1 = _along_extent(xy, c, d, width, cell)
-    s0, s1 = max(s0, float(ridge_s.min()) - width), min(s1, float(ridge_s.max()) + width)
+    f0, f1 = _full_run(xy, c, d, width, cell, float(ridge_s.min()), float(ridge_s.max()))
+    s0, s1 = max(s0, f0), min(s1, f1)
     if s1 - s0 < width / 2:
         return None
     return Strip(c, d, width, s0, s1)
+
+
+def _full_run(xy, p, d, width, cell, core0, core1) -> tuple[float, float]:
+    """The run along a strip, grown out of its core [core0, core1], of slices that hold steel
+    across the middle of its width: a bar is full across to its ends and through the junctions
+    it passes, while another bar it meets at an angle fills its slices only right at the
+    junction."""
+    n = np.array([-d[1], d[0]])
+    rel = xy - p
+    s, t = rel @ d, rel @ n
+    lanes = max(1, int(0.8 * width / cell))
+    near = np.abs(t) < lanes * cell / 2
+    if not near.any():
+        return core0, core1
+    lo = float(s[near].min())
+    k = np.floor((s[near] - lo) / cell).astype(np.int64)
+    j = np.floor((t[near] + lanes * cell / 2) / cell).astype(np.int64)
+    uniq = np.unique(k * (lanes + 1) + j)
+    occupied = np.bincount(uniq // (lanes + 1), minlength=int(k.max()) + 1)
+    full = occupied >= 0.75 * lanes
+    full |= np.r_[False, full[:-2] & full[2:], False] if full.size > 2 else full  # a dropout
+    a = int(np.clip(np.floor((core0 - lo) / cell), 0, full.size - 1))
+    b = int(np.clip(np.floor((core1 - lo) / cell), 0, full.size - 1))
+    while a > 0 and full[a - 1]:
+        a -= 1
+    while b < full.size - 1 and full[b + 1]:
+        b += 1
+    return lo + a * cell, lo + (b + 1) * cell
 
 
 def _fill(xy: np.ndarray, strip: Strip, cell: float) -> float:

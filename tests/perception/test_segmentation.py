@@ -23,12 +23,7 @@ def success_rate(shape: str, mode: str, seeds=SEEDS) -> tuple[float, list]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("shape", [
-    "cross", "l", "i", "t",
-    pytest.param("k", marks=pytest.mark.xfail(
-        strict=True, reason="improved mode matches about 86 % of K scenes (bars meeting at "
-        "35-60 degrees); below the 95 % target")),
-])
+@pytest.mark.parametrize("shape", ["cross", "k", "l", "i", "t"])
 def test_improved_mode_matches_truth(shape):
     rate, fails = success_rate(shape, "improved")
     assert rate >= 0.95, f"{shape}: {rate:.0%}, failures {fails[:5]}"

@@ -1,18 +1,15 @@
 """The firmware twin: an emulated Arduino speaking docs/protocol.md on a pseudo-terminal.
 
 It runs lock-step with the host: `run_period()` takes the host's frames of this control period
-from the pty, advances the arm servos of `DynamixelTwin`, the lifts (the lab's gap PID kp 40,
-ki 10: error in mm from the range sensor, output in % of the lift motor's duty, 100 % being
-the lead screw's 20 mm/s, so kp acts as 8 1/s on the lift) and the wheel set-point slew
-(40 rad/s^2) by one period, runs the watchdog at every physics step while it steps the
-`Twin`'s physics, and writes one TELEMETRY frame.
-
-Departures from the real board: its 1 ms loop is modelled once per control period for the
-set-points (as the in-process twin's low level does: with the lift updated at every 4 ms
-physics step instead, one jump-perpendicular seed in ten ended differently from in-process)
-and at every physics step for the watchdog and the brake; the wheel PI loop is MuJoCo's
-`intvelocity` actuator (kp on the integrated set-point error is the PI's integral term, kv
-its proportional term).
+from the pty, advances the arm servos of `DynamixelTwin` by one period, runs the firmware's
+1 ms loop at every physics step (the lab's gap PID kp 40, ki 10: error in mm from the range
+sensor, output in % of the lift motor's duty, 100 % being the lead screw's 20 mm/s, so kp acts
+as 8 1/s on the lift; the wheel loop; the watchdog), steps the `Twin`'s physics, and writes one
+TELEMETRY frame. Departures from the real board: the 1 ms loop runs at the physics step (4 ms
+by default); the servos' set-points and the wheels' set-point slew (40 rad/s^2) move once per
+control period, as their goals arrive (and as in the in-process twin); the wheel PI loop is
+MuJoCo's `intvelocity` actuator (kp on the integrated set-point error is the PI's integral
+term, kv its proportional term).
 
 Watchdog: when no valid host frame has arrived for `watchdog_s` (40 ms) the firmware brakes the
 wheels (set-points ramped to zero at 200 rad/s^2) and keeps both arrays in the mode they are
@@ -259,12 +256,10 @@ class FirmwareTwin:
         if self._master is not None:
             self._receive(self.config.rx_wait_s)
         tw = self.twin
-        # the servos' profile generators, the lifts' set-points (gap PID) and the wheel set-point
-        # slew advance once per period, as their goals arrive
+        # the servos' profile generators and the wheel set-point slew advance once per period,
+        # as their goals arrive
         period = self.steps * tw.model.opt.timestep
         tw.data.ctrl[tw.joint_act] = self.servos.step(period)
-        for k in range(2):
-            self._lift_step(k, period)
         if not self.tripped:
             wheels = tw.data.ctrl[tw.wheel_act]
             max_dw = tw.low_level.wheel_accel_rad_s2 * period
@@ -299,6 +294,8 @@ class FirmwareTwin:
             wheels = d.ctrl[tw.wheel_act]
             max_dw = cfg.brake_rad_s2 * dt
             d.ctrl[tw.wheel_act] = wheels + np.clip(-wheels, -max_dw, max_dw)
+        for k in range(2):
+            self._lift_step(k, dt)
         tw.modes = list(self.modes)
         tw.magnets.update(d)
         mujoco.mj_step(m, d)

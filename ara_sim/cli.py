@@ -17,7 +17,17 @@ from typing import Any
 from perception.errors import AraError
 
 # Sub-commands, each a module `ara_sim.commands.<name>` with `register(subparsers)`.
-COMMANDS = ("scenarios", "scene", "run", "batch", "perceive", "route", "bench", "report")
+COMMANDS = (
+    "scenarios",
+    "scene",
+    "run",
+    "batch",
+    "perceive",
+    "route",
+    "bench",
+    "report",
+    "link-check",
+)
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL = 1
@@ -41,9 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     for name in COMMANDS:
         try:
-            module = importlib.import_module(f"ara_sim.commands.{name}")
+            module = importlib.import_module(f"ara_sim.commands.{name.replace('-', '_')}")
         except ModuleNotFoundError as exc:
-            if exc.name == f"ara_sim.commands.{name}":
+            if exc.name == f"ara_sim.commands.{name.replace('-', '_')}":
                 continue  # command not built yet
             raise
         module.register(sub)

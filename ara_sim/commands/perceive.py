@@ -33,15 +33,31 @@ def register(sub: argparse._SubParsersAction) -> None:
         "perceive",
         help="perception + navigation on a recorded cloud (.ply, .pcd, .npy)",
         description="Plane detection, switching decision S (Eq. 3.1), Algorithm 3 segmentation "
-        "and, where the planners can, the structure graph and inspection route of one cloud.",
+        "and, where the planners can, the structure graph and inspection route of one cloud. "
+        "For a robot-frame cloud, S is decided on the surface just ahead (0.2-1.2 m forward, "
+        "within 0.6 m sideways, as the camera's depth window sees it); segmentation, graph and "
+        "route use the whole cloud.",
     )
     p.add_argument("cloud", metavar="CLOUD", help="point cloud file (.npy N x 3, .ply, .pcd)")
-    p.add_argument("--frame", choices=("robot", "camera"), default="robot",
-                   help="frame of the points (robot: z up, z = 0 under the robot)")
-    p.add_argument("--camera-to-base", metavar="T",
-                   help="4 x 4 camera-to-base transform (.npy, or text with 16 numbers)")
-    p.add_argument("--foot", nargs=2, type=float, metavar=("W", "L"), default=FOOT_W_L_M,
-                   help=f"foot width and length [m] (default {FOOT_W_L_M[0]} {FOOT_W_L_M[1]})")
+    p.add_argument(
+        "--frame",
+        choices=("robot", "camera"),
+        default="robot",
+        help="frame of the points (robot: z up, z = 0 under the robot)",
+    )
+    p.add_argument(
+        "--camera-to-base",
+        metavar="T",
+        help="4 x 4 camera-to-base transform (.npy, or text with 16 numbers)",
+    )
+    p.add_argument(
+        "--foot",
+        nargs=2,
+        type=float,
+        metavar=("W", "L"),
+        default=FOOT_W_L_M,
+        help=f"foot width and length [m] (default {FOOT_W_L_M[0]} {FOOT_W_L_M[1]})",
+    )
     p.add_argument("--mode", choices=MODES, default="improved", help="segmentation mode")
     p.add_argument("--seed", type=int, default=0, help="seed of RANSAC and segmentation")
     p.add_argument("--start", type=int, help="route start node (default: nearest the robot)")
@@ -58,8 +74,10 @@ def _transform(path: str | None) -> np.ndarray:
         T = np.load(p) if p.suffix == ".npy" else np.loadtxt(p).reshape(4, 4)
     except (OSError, ValueError) as exc:
         raise InputError(f"cannot read transform {p}: {exc}") from None
-    return check_transform(np.asarray(T, dtype=np.float64).reshape(4, 4) if np.size(T) == 16
-                           else T)
+    return check_transform(np.asarray(T, dtype=np.float64).reshape(4, 4) if np.size(T) == 16 else T)
+
+
+SWITCH_WINDOW_M = (0.2, 1.2, 0.6)  # x from, x to, |y| up to, in the robot frame
 
 
 def run(args: argparse.Namespace) -> int:
@@ -85,21 +103,37 @@ def run(args: argparse.Namespace) -> int:
         if args.camera_to_base is not None:
             raise InputError("--camera-to-base applies to --frame camera only")
         robot = cloud
-        decision = switching_decision(robot, (w, l), config)
+        # S is about the surface just ahead (the camera's 0.5-0.72 m depth window): a whole
+        # structure map is cropped to that window for the switching decision
+        p = robot.points
+        ahead = (
+            (p[:, 0] >= SWITCH_WINDOW_M[0])
+            & (p[:, 0] <= SWITCH_WINDOW_M[1])
+            & (np.abs(p[:, 1]) <= SWITCH_WINDOW_M[2])
+        )
+        decision = switching_decision(PointCloud(p[ahead], "robot"), (w, l), config)
     out = {
         "cloud": str(args.cloud),
         "frame": args.frame,
         "n_points": len(cloud),
         "planes": [
-            {"normal": p.normal.tolist(), "offset": p.offset_m, "inliers": p.n_inliers,
-             "centroid": p.centroid.tolist(), "rms_m": p.rms_m}
+            {
+                "normal": p.normal.tolist(),
+                "offset": p.offset_m,
+                "inliers": p.n_inliers,
+                "centroid": p.centroid.tolist(),
+                "rms_m": p.rms_m,
+            }
             for p in decision.planes
         ],
         "switch": decision.to_dict(),
     }
     seg, outline, seg_reason = _segmentation(robot, args, config)
-    out["segmentation"] = seg.to_dict() if seg is not None else {
-        "clusters": [], "bars": [], "cross_areas": [], "reason": seg_reason}
+    out["segmentation"] = (
+        seg.to_dict()
+        if seg is not None
+        else {"clusters": [], "bars": [], "cross_areas": [], "reason": seg_reason}
+    )
     if seg is not None:
         out.update(_navigation(seg, outline, args))
     if args.json:
@@ -114,8 +148,9 @@ def run(args: argparse.Namespace) -> int:
             f"{len(out['segmentation']['cross_areas'])} cross areas\n"
         )
         if "route" in out and out["route"] is not None:
-            sys.stdout.write(f"route: {out['route']['length']:.3f} m over "
-                             f"{len(out['route']['order'])} nodes\n")
+            sys.stdout.write(
+                f"route: {out['route']['length']:.3f} m over {len(out['route']['order'])} nodes\n"
+            )
     return 0
 
 
@@ -125,8 +160,12 @@ def _segmentation(robot: PointCloud, args, config: SwitchConfig):
     planes = detect_planes(down.points, config.ransac, seed=args.seed, up=np.array([0, 0, 1.0]))
     if not planes:
         return None, None, "no plane to segment"
-    at_base = [p for p in planes if abs(p.centroid[2] - config.base_height_m)
-               <= config.height_tolerance_m and abs(p.normal[2]) > 0.98]
+    at_base = [
+        p
+        for p in planes
+        if abs(p.centroid[2] - config.base_height_m) <= config.height_tolerance_m
+        and abs(p.normal[2]) > 0.98
+    ]
     plane = at_base[0] if at_base else planes[0]
     xy = down.points[plane.inliers, :2]
     grid = voxel_downsample(PointCloud(np.c_[xy, np.zeros(len(xy))], "robot"), STRUCTURE_VOXEL_M)
@@ -162,6 +201,7 @@ def _navigation(seg, outline, args) -> dict:
         route = inspection_route(graph, start, end)
     except AraError as exc:
         return {"graph": graph.to_dict(), "route": None, "navigation_reason": str(exc)}
-    return {"graph": graph.to_dict(),
-            "route": {"length": route.length, "order": list(route.order),
-                      "start": start, "end": end}}
+    return {
+        "graph": graph.to_dict(),
+        "route": {"length": route.length, "order": list(route.order), "start": start, "end": end},
+    }

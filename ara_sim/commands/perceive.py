@@ -166,7 +166,12 @@ def _segmentation(robot: PointCloud, args, config: SwitchConfig):
         if abs(p.centroid[2] - config.base_height_m) <= config.height_tolerance_m
         and abs(p.normal[2]) > 0.98
     ]
-    plane = at_base[0] if at_base else planes[0]
+    # nearest the robot's own height: the ground under thin bars is within the tolerance too
+    plane = (
+        min(at_base, key=lambda p: abs(p.centroid[2] - config.base_height_m))
+        if at_base
+        else planes[0]
+    )
     xy = down.points[plane.inliers, :2]
     grid = voxel_downsample(PointCloud(np.c_[xy, np.zeros(len(xy))], "robot"), STRUCTURE_VOXEL_M)
     xy = grid.points[:, :2]

@@ -66,9 +66,8 @@ class XtionModel:
             sigma = np.float32(self.noise_scale * self.noise_coeff)
             z = z + rng.standard_normal(z.shape, dtype=np.float32) * sigma * z * z
         fb = np.float32(self.focal_px * self.baseline_m)
-        scale = np.float32(self.subpixel)
-        disparity = np.round(fb * scale / np.maximum(z, np.float32(1e-3)))  # in 1/subpixel px
-        z = (fb * scale) / np.maximum(disparity, np.float32(1.0))
+        disparity = np.round(fb / np.maximum(z, np.float32(1e-3)) * self.subpixel) / self.subpixel
+        z = np.where(disparity > 0, fb / np.maximum(disparity, np.float32(1e-9)), 0.0)
         # the sensor reports nothing outside its range, after noise and quantisation too
         z[(z < self.min_range_m) | (z > self.max_range_m)] = 0.0
         out[keep] = z
@@ -106,22 +105,17 @@ class Backprojector:
 class NoiseSource:
     """A seeded stand-in for `np.random.Generator` in the per-frame hot path.
 
-    Normal and uniform deviates are drawn from pools (2**21 values each, made once from the
-    generator) at a random offset per frame: one frame's noise is still i.i.d.; consecutive
-    frames reuse the pools at different offsets. It saves about 3 ms of a 640 x 480 frame.
+    Normal deviates are drawn from a pool (2**21 values, made once from the generator) at a
+    random offset per frame: one frame's noise is still i.i.d. N(0, 1); consecutive frames reuse
+    the pool at different offsets. It saves about 2 ms of a 640 x 480 frame.
     """
 
     def __init__(self, rng: np.random.Generator, pool_size: int = 1 << 21):
         self.rng = rng
         self.pool = rng.standard_normal(pool_size, dtype=np.float32)
-        self.uniform_pool = rng.random(pool_size, dtype=np.float32)
 
     def random(self, shape: tuple[int, ...], dtype=np.float32) -> np.ndarray:
-        n = int(np.prod(shape))
-        if n > self.uniform_pool.size:
-            return self.rng.random(shape, dtype=dtype)
-        start = int(self.rng.integers(0, self.uniform_pool.size - n + 1))
-        return self.uniform_pool[start : start + n].reshape(shape)
+        return self.rng.random(shape, dtype=dtype)
 
     def standard_normal(self, shape, dtype=np.float32) -> np.ndarray:
         n = int(np.prod(shape))

@@ -111,6 +111,14 @@ def _reasons_plot(reasons: Counter, path: Path) -> None:
     _save(fig, path)
 
 
+def _distribution_section(data: dict, unit: str, title: str, png: Path) -> list[str]:
+    """A report section with a stats table and a distribution plot; none without data."""
+    if not data:
+        return []
+    _distribution_plot(data, unit, title, png)
+    return ["", f"## {title}", "", *_stats_rows(data, unit), "", f"![{title.lower()}]({png.name})"]
+
+
 def _distribution_plot(series: dict[str, list[float]], unit: str, title: str, path: Path) -> None:
     fig = Figure(figsize=(max(4.0, 1.3 * len(series) + 2), 3.5))
     ax = fig.subplots()
@@ -191,31 +199,15 @@ def build_report(directory: str | Path, out: str | Path) -> tuple[Path, list[str
         for n, t in trials.items()
         if (v := [x for tr in t for x in collect(tr, JUMP_DURATION)])
     }
-    if jumps:
-        _distribution_plot(jumps, "s", "Jump durations", out_dir / "jump_durations.png")
-        lines += [
-            "",
-            "## Jump durations",
-            "",
-            *_stats_rows(jumps, "s"),
-            "",
-            "![jump durations](jump_durations.png)",
-        ]
+    lines += _distribution_section(jumps, "s", "Jump durations", out_dir / "jump_durations.png")
     timings = {
         f"{n} {kind}": v
         for kind, pattern in TIMING.items()
         for n, t in trials.items()
         if (v := [x for tr in t for x in collect(tr, pattern)])
     }
-    if timings:
-        _distribution_plot(timings, "ms", "Perception and IK timings", out_dir / "timings.png")
-        lines += [
-            "",
-            "## Perception and IK timings",
-            "",
-            *_stats_rows(timings, "ms"),
-            "",
-            "![timings](timings.png)",
-        ]
+    lines += _distribution_section(
+        timings, "ms", "Perception and IK timings", out_dir / "timings.png"
+    )
     plots = re.findall(r"\]\(([^)]+\.png)\)", "\n".join(lines))
     return write_text_atomic(out_dir / "report.md", "\n".join(lines) + "\n"), plots

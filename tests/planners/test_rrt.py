@@ -86,6 +86,6 @@ def test_bad_requests():
 def test_path_length_is_the_xy_trace():
     fs = FreeSpace(box(0, -0.15, 2.0, 0.15))
     path = plan_member(fs, (0.0, 0.0), (2.0, 0.0))
-    assert path is not None
+    assert path is not None, "a straight 2 m bar must have a path"
     assert path.length_m == pytest.approx(2.0 - 2 * 0.355, abs=0.03)
     assert np.abs(path.poses[:, 1]).max() <= 0.15 - 0.095 + 1e-9

@@ -73,8 +73,12 @@ def surfaces_from_cloud(
     voxel_m: float = 0.01,
     ransac: RansacConfig | None = None,
     intrinsics: tuple[float, float, float, float] | None = None,
+    max_range_m: float | None = 2.0,
 ) -> list[Surface]:
     """Planar surfaces of a robot-frame cloud, largest first, normals toward the camera.
+
+    Points farther than `max_range_m` from the camera are dropped first: nothing there is
+    within a jump's reach, and their noise (centimetres at 3 m) breaks the plane fits.
 
     With the camera's `intrinsics`, a surface whose upper edge in the image (over more than
     10 cm) is the image border or the sensor's minimum range is marked open in that direction:
@@ -83,6 +87,8 @@ def surfaces_from_cloud(
     from perception.cloud import PointCloud, voxel_downsample
 
     camera_position = camera_to_base[:3, 3]
+    if max_range_m is not None:
+        points = points[np.linalg.norm(points - camera_position, axis=1) <= max_range_m]
     cloud = voxel_downsample(PointCloud.from_array(points, "robot"), voxel_m)
     pts = cloud.points
     cfg = ransac or RansacConfig(distance_threshold_m=0.005, min_fraction=0.03, max_planes=4)

@@ -1,4 +1,5 @@
-"""Every scene `ara-sim scene` can build, by name: flat-bar shapes, fixtures, girder, bridge."""
+"""Every scene `ara-sim scene` can build, by name: flat-bar shapes, fixtures, girder, bridge,
+the random jump world."""
 
 from __future__ import annotations
 
@@ -8,9 +9,10 @@ from scenes.fixtures import FIXTURES, build_fixture
 from scenes.flat_bars import SHAPES, FlatBarParams
 from scenes.flat_world import build_flat
 from scenes.girders import build_girder
+from scenes.random_jump import build_random_jump
 from scenes.world import SceneSpec
 
-SCENES = (*SHAPES, *FIXTURES, "girder", "bridge")
+SCENES = (*SHAPES, *FIXTURES, "girder", "bridge", "random-jump")
 
 
 def build_scene(name: str, seed: int = 0, flat: FlatBarParams | None = None) -> SceneSpec:
@@ -28,4 +30,6 @@ def build_scene(name: str, seed: int = 0, flat: FlatBarParams | None = None) -> 
         return build_fixture(name, seed)
     if name == "girder":
         return build_girder(seed)
+    if name == "random-jump":
+        return build_random_jump(seed)
     return build_bridge(seed)

@@ -4,4 +4,4 @@ Every benchmark reports its speed as a ratio against a peer or a limit measured 
 never as an absolute that a test asserts.
 """
 
-BENCHES = ("physics", "perception", "navigation", "route", "control", "link", "batch")
+BENCHES = ("physics", "perception", "navigation", "route", "control", "jump", "link", "batch")

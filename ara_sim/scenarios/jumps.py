@@ -55,17 +55,47 @@ def _on_face(twin, surface, k: int, tol_m: float = 0.006) -> bool:
     return facing and surface.contains(pos, tol_m)
 
 
-def run_jump(fixture: str, options: RunOptions) -> dict:
-    spec = build_scene(fixture, options.seed)
-    backend = make_backend(options.backend, spec, fault_config(options))
+class _MagnetWatch:
+    """Passes a controller through and notes whether any command changed a magnet mode."""
+
+    def __init__(self, controller):
+        self.controller = controller
+        self.changed = False
+
+    @property
+    def done(self) -> bool:
+        return self.controller.done
+
+    def update(self, obs):
+        command = self.controller.update(obs)
+        self.changed |= any(m is not MagnetMode.UNTOUCHED for m in command.magnet_modes)
+        return command
+
+
+def run_jump(
+    fixture: str,
+    options: RunOptions,
+    spec=None,
+    config: SimConfig | None = None,
+    prepare=None,
+    name: str | None = None,
+) -> dict:
+    """One jump trial scored on the truth; `spec`, `config` and `prepare(backend)` (called
+    once the twin is built, before the run) override the fixture's world and twin settings."""
+    spec = spec if spec is not None else build_scene(fixture, options.seed)
+    backend = make_backend(options.backend, spec, config or fault_config(options))
     twin = backend.twin
+    if prepare is not None:
+        prepare(backend)
+    name = name or f"jump-{fixture}"
     if "extrinsics-off" in options.faults:
         backend.camera.extrinsics_error = extrinsics_error(2.0, 0.01)
     mission = JumpMission(backend.control_period_s, seed=options.seed)
     guarded = Guarded(mission)
+    watch = _MagnetWatch(guarded)
     start = time.perf_counter()
-    with session(backend, options, f"jump-{fixture}") as recorder:
-        stats = run_loop(backend, guarded, MAX_TIME_S, recorder)
+    with session(backend, options, name) as recorder:
+        stats = run_loop(backend, watch, MAX_TIME_S, recorder)
         if recorder is not None and mission.jump is not None:
             for t, text in mission.jump.events:
                 recorder.log_transition(t, "jump", text)
@@ -90,7 +120,7 @@ def run_jump(fixture: str, options: RunOptions) -> dict:
     )
     jump = mission.jump
     return {
-        "scenario": f"jump-{fixture}",
+        "scenario": name,
         "seed": options.seed,
         "faults": list(options.faults),
         "success": bool(success),
@@ -109,6 +139,7 @@ def run_jump(fixture: str, options: RunOptions) -> dict:
         "feet_on_target": feet_on_target,
         "feet_on_steel": feet_on_steel,
         "modes": [m.value for m in twin.modes],
+        "magnets_changed": watch.changed,
         "coverage": None,
         "route_length_m": None,
         "plan_wall_s": mission.plan_wall_s,

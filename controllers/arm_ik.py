@@ -84,6 +84,7 @@ class ArmIK:
             mink.VelocityLimit(model, {j: cfg.max_speed_rad_s for j in JOINTS}),
         ]
         self._offline_limits = [position_limit]
+        self.failures = 0  # ticks on which the QP had no solution (the arm held still)
 
     def step(
         self, q: np.ndarray, base: Foot, target: np.ndarray, dt: float, limits: list | None = None
@@ -96,13 +97,17 @@ class ArmIK:
         self.configuration.update(q)
         task = self.tasks[base]
         task.set_target(mink.SE3.from_matrix(target))
-        velocity = mink.solve_ik(
-            self.configuration,
-            [task, self.posture],
-            dt,
-            self.config.solver,
-            limits=self.limits if limits is None else limits,
-        )
+        try:
+            velocity = mink.solve_ik(
+                self.configuration,
+                [task, self.posture],
+                dt,
+                self.config.solver,
+                limits=self.limits if limits is None else limits,
+            )
+        except mink.NoSolutionFound:  # infeasible limits this tick (e.g. a joint at its stop)
+            self.failures += 1
+            return q  # hold: the next tick's QP starts from the same, safe configuration
         return q + velocity * dt
 
     def reach(

@@ -26,20 +26,30 @@ from controllers.hardware import Command, MagnetMode, Observation
 from controllers.kinematics import ArmKinematics, Foot, home_arm, invert
 from controllers.robot import RobotGeometry
 from planners.jump import JumpPlan, Step
+from planners.surfaces import FOOT_LENGTH_M
 
 T, U, R = MagnetMode.TOUCHED, MagnetMode.UNTOUCHED, MagnetMode.RELEASED
 
 
 @dataclass(frozen=True)
 class JumpConfig:
-    confirm_force_n: float = 300.0
-    confirm_gap_m: float = 0.0025
+    # adhesion is confirmed when the array is touched, its gap at most `confirm_gap_m` and its
+    # contact force at least `confirm_force_n` for `confirm_ticks` ticks in a row: one tick at
+    # 300 N can be an edge of a tilted foot, which then lets go when the other foot lifts
+    confirm_force_n: float = 600.0
+    confirm_gap_m: float = 0.0012
+    confirm_ticks: int = 5
     contact_gap_m: float = 0.002
+    contact_force_n: float = 150.0  # or this much contact force: touching (maybe on an edge)
     confirm_timeout_s: float = 2.0
+    press_m: float = 0.004  # after contact the foot is pressed this far into the surface
+    untouch_wait_s: float = 0.3
     release_wait_s: float = 0.7
     lift_m: float = 0.06
     approach_m: float = 0.05
     clearance_m: float = 0.07  # the transfer ends this far out along the target's normal
+    via_tolerance_m: float = 0.02  # the transfer's via pose counts as passed this close
+    via_grace_s: float = 2.0
     cart_speed_m_s: float = 0.12
     rot_speed_rad_s: float = 0.45
     descend_speed_m_s: float = 0.03
@@ -129,6 +139,8 @@ class InchwormJump:
         self._clamp_force = 0.0
         self._lift_off: np.ndarray | None = None
         self._returning = False
+        self._adhered_ticks = 0
+        self._via: np.ndarray | None = None
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -145,6 +157,7 @@ class InchwormJump:
 
     def _enter(self, phase: Phase, obs: Observation, note: str = "") -> None:
         self.phase = phase
+        self._adhered_ticks = 0
         self._t0 = obs.time_s
         self.events.append((obs.time_s, f"{phase.value}{': ' + note if note else ''}"))
 
@@ -158,12 +171,18 @@ class InchwormJump:
         )
 
     def adhered(self, obs: Observation, foot: Foot) -> bool:
+        """This tick's reading of `foot`: touched, at contact, pulling."""
         f = obs.feet[foot]
         return (
             f.magnet_mode is T
             and f.gap_m <= self.cfg.confirm_gap_m
             and f.contact_force_n >= self.cfg.confirm_force_n
         )
+
+    def confirmed(self, obs: Observation, foot: Foot) -> bool:
+        """`adhered` for `confirm_ticks` ticks in a row (call once per tick)."""
+        self._adhered_ticks = self._adhered_ticks + 1 if self.adhered(obs, foot) else 0
+        return self._adhered_ticks >= self.cfg.confirm_ticks
 
     def _swing_in_base(self, q: np.ndarray) -> np.ndarray:
         return self.kin.swing_in_base(q, self.swing.other)
@@ -185,6 +204,25 @@ class InchwormJump:
         self._q = self.ik.step(self._q, self.swing.other, _interp(start, goal, s), self.dt)
         dp, dr = pose_error(self._swing_in_base(self._q), goal)
         return s >= 1.0 and dp < 0.004 and dr < 0.03
+
+    def _via_pose(self) -> np.ndarray:
+        """Halfway from the lifted pose to the transfer pose, kept clear of the target plane.
+
+        Going straight, a foot turning to face a wall sweeps its nose (and camera) through the
+        wall it starts next to; over a step it skims the edge. The via point is the midway pose
+        (position and rotation) moved out along the target's normal until the foot's centre is
+        a half foot length plus the clearance from the target plane.
+        """
+        cfg = self.cfg
+        target = self._target_in_base(self.step.target)
+        clear = _offset(target, cfg.clearance_m)
+        via = _interp(self._swing_in_base(self._q), clear, 0.5)
+        n, o = target[:3, 2], target[:3, 3]
+        need = FOOT_LENGTH_M / 2 + cfg.clearance_m
+        short = need - float(n @ (via[:3, 3] - o))
+        if short > 0:
+            via[:3, 3] = via[:3, 3] + short * n
+        return via
 
     def _abort(self, obs: Observation, reason: str) -> None:
         self.aborted = True
@@ -229,17 +267,22 @@ class InchwormJump:
         if p is Phase.CLAMP:
             base = self.swing.other
             self.modes[base] = T
-            if self.adhered(obs, base):
+            if self.confirmed(obs, base):
                 self._clamp_force = obs.feet[base].contact_force_n
                 self._enter(Phase.RELEASE, obs, f"{base.name.lower()} confirmed")
-                self.modes[self.swing] = R
+                # staged: untouched first (the array backs off to 1 mm on its gap loop and its
+                # pull drops to a third), released only then: retracting an array that still
+                # holds at contact jams its lift against the pull
+                self.modes[self.swing] = U
             elif self._elapsed(obs) > cfg.confirm_timeout_s:
                 self.aborted, self.abort_reason = True, "base array did not adhere"
                 self.modes = [U, U]
                 self._enter(Phase.DONE, obs, self.abort_reason)
             return self._cmd()
         if p is Phase.RELEASE:
-            if self._elapsed(obs) >= cfg.release_wait_s:
+            if self._elapsed(obs) >= cfg.untouch_wait_s:
+                self.modes[self.swing] = R
+            if self._elapsed(obs) >= cfg.untouch_wait_s + cfg.release_wait_s:
                 self._q = np.asarray(obs.joint_pos_rad, float)
                 self._lift_off = self._swing_in_base(self._q)
                 self._enter(Phase.LIFT, obs)
@@ -248,11 +291,29 @@ class InchwormJump:
         if p is Phase.LIFT:
             if self._track(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
                 self._enter(Phase.TRANSFER, obs)
+                self._via = self._via_pose()
+                self._start_segment(self._via, obs)
+            return self._cmd(self._q)
+        if p is Phase.TRANSFER and self._via is not None:
+            # the via pose need not be met exactly: on to the transfer pose once near it
+            start, goal, duration = self._segment
+            reached = self._track(obs)
+            dp, _ = pose_error(self._swing_in_base(self._q), goal)
+            if reached or (self._elapsed(obs) >= duration and dp < cfg.via_tolerance_m) or (
+                self._elapsed(obs) > duration + cfg.via_grace_s
+            ):
+                self._via = None
                 clear = _offset(self._target_in_base(self.step.target), cfg.clearance_m)
                 self._start_segment(clear, obs)
             return self._cmd(self._q)
         if p is Phase.TRANSFER:
-            if self._track(obs):
+            # an intermediate pose too: near enough once its time is up (the approach that
+            # follows is tracked tightly)
+            reached = self._track(obs)
+            dp, dr = pose_error(self._swing_in_base(self._q), self._segment[1])
+            if self._elapsed(obs) >= self._segment[2] + cfg.via_grace_s:
+                reached = reached or (dp < cfg.via_tolerance_m and dr < 0.1)
+            if reached:
                 self._enter(Phase.APPROACH, obs)
                 above = _offset(self._target_in_base(self.step.target), cfg.approach_m)
                 self._start_segment(above, obs)
@@ -273,7 +334,8 @@ class InchwormJump:
                 self._abort(obs, "could not reach the approach pose")
             return self._cmd(self._q)
         if p is Phase.DESCEND:
-            if obs.feet[self.swing].gap_m <= cfg.contact_gap_m:
+            foot = obs.feet[self.swing]
+            if foot.gap_m <= cfg.contact_gap_m or foot.contact_force_n >= cfg.contact_force_n:
                 self._q = np.asarray(obs.joint_pos_rad, float)  # stop pushing
                 self._enter(Phase.CONFIRM, obs, "contact")
                 return self._cmd(self._q)
@@ -281,9 +343,13 @@ class InchwormJump:
                 self._abort(obs, "no touch-down at the target")
             return self._cmd(self._q)
         if p is Phase.CONFIRM:
-            if self.adhered(obs, self.swing):
+            if self.confirmed(obs, self.swing):
                 self._landed(obs)
-            elif self._elapsed(obs) > cfg.confirm_timeout_s:
+                return self._cmd(self._q)
+            # press the sole onto the face: toward the planned touch-down pose (flat on the
+            # face) a few millimetres in, so that a foot that met the steel on one edge is
+            # turned flat instead of held tilted by the stiff servos
+            if self._elapsed(obs) > cfg.confirm_timeout_s:
                 # In contact but not held: moving again could pry the base off. Stop here with
                 # both arrays touched (the base still holds) and report.
                 self.aborted = True
@@ -291,15 +357,21 @@ class InchwormJump:
                 self.modes = [T, T]
                 self._q = np.asarray(obs.joint_pos_rad, float)
                 self._enter(Phase.DONE, obs, self.abort_reason)
+                return self._cmd(self._q)
+            goal = _offset(self._target_in_base(self.step.target), -cfg.press_m)
+            self._q = self.ik.step(self._q, self.swing.other, goal, self.dt)
             return self._cmd(self._q)
         if p is Phase.RETURN:
             return self._return(obs)
         if p is Phase.MOBILE:
+            # both feet are down, so the arm is a closed chain: it holds the joints it landed
+            # with (the mobile pose, up to the landing's error); driving it to the nominal home
+            # pose would strain the chain and pry a foot off
             self.modes = [U, U]
             if self._elapsed(obs) >= cfg.settle_s:
                 self.succeeded = not self.aborted
                 self._enter(Phase.DONE, obs)
-            return self._cmd(home_arm())
+            return self._cmd(self._q)
         return self._cmd()
 
     def _landed(self, obs: Observation) -> None:
@@ -337,7 +409,7 @@ class InchwormJump:
                 self._return_stage = 2
                 self._t0 = obs.time_s
             return self._cmd(self._q)
-        if self.adhered(obs, self.swing):
+        if self.confirmed(obs, self.swing):
             self._enter(Phase.DONE, obs, "foot back at its start, clamped")
         return self._cmd(self._q)
 
@@ -376,6 +448,7 @@ class IKReach:
     def __init__(self, ik: ArmIK, approach_m: float = JumpConfig().approach_m):
         self.ik = ik
         self.approach_m = approach_m
+        self.home = home_arm()
         self.calls = 0
         geo = RobotGeometry()
         self.pillar_m = geo.foot_height_m + 0.02 + geo.arm_offsets_m[0]  # sole to joint 1
@@ -391,7 +464,7 @@ class IKReach:
             return False
         above = _offset(target, self.approach_m)
         for seed in self.SEEDS:
-            first = self.ik.reach(home_arm() + seed, base, target)
+            first = self.ik.reach(self.home + seed, base, target)
             if first.reachable and self.ik.reach(first.q, base, above).reachable:
                 return True
         return False

@@ -62,10 +62,12 @@ class JumpConfig:
     cross_angle_deg: float = 25.0
     max_drive_m: float = 1.5
     margin_m: float = 0.01
+    landing_margin_m: float = 0.03  # walk gait on the target: its perceived edge is +-2 cm off
     search_step_m: float = 0.02
     coarse_step_m: float = 0.05  # candidate spacing of the cross-gait search (IK-checked)
     max_steps: int = 8
     corner_gap_m: float = 0.12
+    wall_clearance_m: float = 0.03  # the drive stops short of a rising target by this much
     blind_zone_m: float = 0.45  # ahead of the front foot the camera sees nothing this close
     assume_beyond_view_m: float = 0.8  # a surface cut off by the image edge continues this far
 
@@ -121,6 +123,24 @@ def known_base(base: Surface, target: Surface, cfg: JumpConfig) -> Surface:
     if not ahead.is_empty:
         first = float(_world_x(base, ahead).min())
         known = known.union(_strip(base, hl - 0.01, first + 0.01, hw))
+        # as wide as the camera sees the base over its first 15 cm (nearer, the field of view
+        # narrows, not the steel): the floor beside the robot's path in the blind zone, where
+        # a foot gathers beside the other
+        row = base.outline.intersection(_strip(base, first - 0.01, first + 0.15, 1.0))
+        if not row.is_empty:
+            env = np.asarray(row.envelope.exterior.coords)
+            ys = from_plane_2d(env, base.origin, base.normal)[:, 1]
+            lo, hi = float(ys.min()), float(ys.max())
+            end = min(first + 0.15, float(_world_x(base, row).max()))
+            if hi > lo:
+                width = Polygon(
+                    to_plane_2d(
+                        np.array([[-hl, lo, 0], [end, lo, 0], [end, hi, 0], [-hl, hi, 0]]),
+                        base.origin,
+                        base.normal,
+                    )
+                )
+                known = known.union(width)
     n = target.normal
     if abs(n[0]) > 1e-6 and target.angle_to(base) >= cfg.cross_angle_deg:
         x_corner = float(
@@ -158,6 +178,14 @@ def plan_jump(
         return Refusal("target too small: no foot placement fits on it (Algorithm 2)")
     base = known_base(base, target, cfg)
     d_max = _max_drive(base, cfg)
+    n = target.normal
+    if cross and n[0] < -1e-6:
+        # a rising target ahead: the front foot's nose stops `wall_clearance_m` short of where
+        # its plane meets the base plane (driven against it, the foot bumps up off the steel)
+        x_corner = float(
+            target.origin[0] + (n[1] * target.origin[1] + n[2] * target.origin[2]) / n[0]
+        )
+        d_max = min(d_max, x_corner - FOOT_LENGTH_M / 2 - cfg.wall_clearance_m)
     if cross:
         return _plan_cross(base, target, reach, d_max, cfg)
     return _plan_walk(base, target, reach, d_max, cfg)
@@ -184,15 +212,16 @@ def _ascent(base: Surface, target: Surface) -> np.ndarray:
 
 
 def _line_point(
-    target: Surface, along: np.ndarray, s: float, lateral_ref: np.ndarray
+    target: Surface, along: np.ndarray, s: float, lateral_ref: np.ndarray, y: float = 0.0
 ) -> np.ndarray:
-    """Point on the target plane in the robot's vertical mid-plane (y = 0), `s` along `along`."""
+    """Point on the target plane in the robot's vertical mid-plane (or the plane at `y`),
+    `s` along `along`."""
     p0 = target.project(lateral_ref)
     p = p0 + s * along
-    # keep y = 0 (the robot's mid-plane) by sliding along the in-plane direction normal to `along`
+    # keep y (the robot's mid-plane) by sliding along the in-plane direction normal to `along`
     side = np.cross(target.normal, along)
     if abs(side[1]) > 1e-6:
-        p = p - (p[1] / side[1]) * side
+        p = p - ((p[1] - y) / side[1]) * side
     return p
 
 
@@ -212,8 +241,8 @@ def _plan_cross(
     low = pts3[np.argmin(pts3 @ a)]
     lowest = FOOT_LENGTH_M / 2 + cfg.margin_m  # the lowest foot centre on the target
 
-    def on_target(dist: float) -> np.ndarray | None:
-        pose = foot_pose(_line_point(target, a, dist, low), a, target.normal)
+    def on_target(dist: float, y: float = 0.0) -> np.ndarray | None:
+        pose = foot_pose(_line_point(target, a, dist, low, y), a, target.normal)
         return pose if target.foot_fits(pose, cfg.margin_m) else None
 
     if on_target(lowest) is None and on_target(lowest + cfg.spacing_m) is None:
@@ -223,30 +252,111 @@ def _plan_cross(
         if not any(room):
             return Refusal("target too small: no foot placement fits on it (Algorithm 2)")
     step = cfg.coarse_step_m
+    front_max, _ = robot_at(d_max, cfg.spacing_m)
+    gathers = [
+        g
+        for g in _gathers(base, front_max, reach, cfg)
+        if g[1][0, 3] < front_max[0, 3] - 1e-6 or abs(g[1][1, 3]) > 1e-6
+    ]
+    # the rear foot as the base: where the drive leaves it, or first gathered up to (or
+    # beside) the front foot at the end of the drive, which reaches farther
+    bases = [
+        ([], robot_at(float(d), cfg.spacing_m)[1], float(d))
+        for d in np.arange(d_max, max(d_max - 0.8, -0.3), -step)
+    ]
+    bases[1:1] = [([Step("rear", rear_g, 0)], rear_g, d_max) for _, rear_g in gathers]
     for s_f in np.arange(lowest + cfg.min_separation_m, lowest + 1.0, step):
         front_t = on_target(float(s_f))
         if front_t is None:
             continue
-        for d in np.arange(d_max, max(d_max - 0.8, -0.3), -step):
-            _, rear0 = robot_at(float(d), cfg.spacing_m)
+        for first, rear0, d in bases:
             if not reach("front", rear0, front_t):
                 continue
             for s_r in np.arange(float(s_f) - cfg.min_separation_m, lowest - 1e-9, -step):
                 rear_t = on_target(float(s_r))
                 if rear_t is None or not reach("rear", front_t, rear_t):
                     continue
-                steps = [Step("front", front_t, 1), Step("rear", rear_t, 1)]
+                steps = [*first, Step("front", front_t, 1), Step("rear", rear_t, 1)]
                 if abs(s_f - s_r - cfg.spacing_m) > 1e-6:
                     final = on_target(float(s_r) + cfg.spacing_m)
                     if final is None or not reach("front", rear_t, final):
                         continue
                     steps.append(Step("front", final, 1))
-                return JumpPlan("cross", float(d), tuple(steps), target)
+                return JumpPlan("cross", d, tuple(steps), target)
+    beside = _plan_cross_beside(on_target, lowest, bases, reach, cfg)
+    if beside is not None:
+        return JumpPlan("cross", beside[1], beside[0], target)
     if on_target(lowest) is None or all(
         on_target(x) is None for x in np.arange(lowest + cfg.spacing_m, lowest + 1.0, step)
     ):
         return Refusal("target too small for the robot's mobile configuration")
     return Refusal("target out of reach from every convenient pose")
+
+
+def _plan_cross_beside(on_target, lowest: float, bases, reach: Reach, cfg: JumpConfig):
+    """The cross gait with the rear foot landing beside the front on the target, not below it.
+
+    For targets whose near part is all the arm reaches: the front foot lands low on the
+    target, the rear lands beside it (across the ascent), and the front steps up to the mobile
+    spacing ahead of the rear. Returns (steps, drive) or None.
+    """
+    side = FOOT_WIDTH_M + 0.015
+    fine = [x for x in np.arange(lowest, lowest + 0.3, 0.01) if on_target(float(x)) is not None]
+    if not fine:
+        return None
+    for s_f in np.arange(fine[0], fine[0] + 0.3, cfg.coarse_step_m):
+        front_t = on_target(float(s_f))
+        if front_t is None:
+            continue
+        for first, rear0, d in bases:
+            if not reach("front", rear0, front_t):
+                continue
+            for s_r in (float(s_f), float(s_f) - 0.05):
+                for sy in (1, -1):
+                    rear_t = on_target(s_r, sy * side)
+                    if rear_t is None or not reach("rear", front_t, rear_t):
+                        continue
+                    final = on_target(s_r + cfg.spacing_m, sy * side)
+                    if final is None or not reach("front", rear_t, final):
+                        continue
+                    steps = (
+                        *first,
+                        Step("front", front_t, 1),
+                        Step("rear", rear_t, 1),
+                        Step("front", final, 1),
+                    )
+                    return steps, d
+    return None
+
+
+def _gathers(base: Surface, front: np.ndarray, reach: Reach, cfg: JumpConfig):
+    """Rear-foot placements on the base close behind or beside `front`, reachable, clear of it:
+    (label, pose) pairs, nearest-reaching first (beside reaches farthest forward)."""
+    side = FOOT_WIDTH_M + 0.015
+    xf, yf = front[0, 3], front[1, 3]
+    spots = [(xf - dx, yf + sy * side) for dx in (0.0, 0.05, 0.1) for sy in (1, -1)]
+    spots += [(xf - s_, yf) for s_ in (cfg.min_separation_m, cfg.min_separation_m + 0.05)]
+    for x, y in spots:
+        pose = _on_plane(base, x, y)
+        if pose is None or not base.foot_fits(pose, cfg.margin_m):
+            continue
+        if not _clear(pose, front) or not reach("rear", front, pose):
+            continue
+        yield (x, y), pose
+
+
+def _on_plane(s: Surface, x: float, y: float) -> np.ndarray | None:
+    """A foot pose heading along x at (x, y) on the plane of `s` (None for a steep plane)."""
+    n = s.normal
+    if abs(n[2]) < 1e-6:
+        return None
+    z = s.origin[2] - (n[0] * (x - s.origin[0]) + n[1] * (y - s.origin[1])) / n[2]
+    return foot_pose(np.array([x, y, z]), np.array([1.0, 0.0, 0.0]), n)
+
+
+def _clear(a: np.ndarray, b: np.ndarray) -> bool:
+    d = np.abs(a[:3, 3] - b[:3, 3])
+    return d[0] >= FOOT_LENGTH_M + 0.01 or d[1] >= FOOT_WIDTH_M + 0.01
 
 
 def _plan_walk(
@@ -272,7 +382,7 @@ def _plan_walk(
             return None
         z = s.origin[2] - (n[0] * (x - s.origin[0]) + n[1] * (y - s.origin[1])) / n[2]
         p = foot_pose(np.array([x, y, z]), heading, n)
-        return p if s.foot_fits(p, cfg.margin_m) else None
+        return p if s.foot_fits(p, cfg.landing_margin_m if k == 1 else cfg.margin_m) else None
 
     def clear(a: np.ndarray, b: np.ndarray) -> bool:
         d = np.abs(a[:3, 3] - b[:3, 3])

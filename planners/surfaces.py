@@ -189,9 +189,12 @@ def choose_target(
     """The surface to jump to: the nearest one ahead on the robot's path, within reach height.
 
     Candidates must have steel ahead of the robot (x > 0) inside the strip |y| <= half width
-    and come within `max_height_m` of the base plane there; the nearest along x wins.
+    and come within `max_height_m` of the base plane there; the nearest along x on which a foot
+    could fit wins (a sliver a foot cannot stand on, such as mixed pixels along an edge, loses
+    to a real surface behind it; if no candidate can hold a foot, the nearest is returned and
+    the planner refuses it as too small).
     """
-    best, best_x = None, np.inf
+    best, best_x = None, (True, np.inf)
     path = Polygon(
         [
             (0.0, -path_half_width_m),
@@ -202,7 +205,8 @@ def choose_target(
     )
     for s in others:
         u, v = plane_basis(s.normal)
-        ring = np.asarray(s.outline.exterior.coords)
+        # densified: a wall's outline may have no vertex inside the path strip at all
+        ring = np.asarray(shapely.segmentize(s.outline, 0.02).exterior.coords)
         pts = s.origin + ring[:, :1] * u + ring[:, 1:2] * v
         on_path = Polygon(pts[:, :2]) if s.normal[2] > 0.3 else None
         if on_path is not None:
@@ -217,6 +221,14 @@ def choose_target(
             near_x = float(inside[:, 0].min())
         if float(pts[:, 2].min()) > max_height_m or float(pts[:, 2].max()) < -max_height_m:
             continue
-        if near_x < best_x:
-            best, best_x = s, near_x
+        key = (not _could_hold_a_foot(s), near_x)
+        if key < best_x:
+            best, best_x = s, key
     return best
+
+
+def _could_hold_a_foot(s: Surface) -> bool:
+    """Whether the outline's minimum rotated rectangle is at least a foot in both directions."""
+    rect = np.asarray(shapely.minimum_rotated_rectangle(s.outline).exterior.coords)[:4]
+    sides = sorted(np.linalg.norm(np.roll(rect, -1, axis=0) - rect, axis=1))
+    return sides[0] >= FOOT_WIDTH_M and sides[-1] >= FOOT_LENGTH_M

@@ -156,3 +156,4 @@ def run_jump(
 )
 def jump_perpendicular(options: RunOptions) -> dict:
     return run_jump("perpendicular", options)
+

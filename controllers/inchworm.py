@@ -57,6 +57,7 @@ class JumpConfig:
     segment_timeout_s: float = 12.0
     settle_s: float = 0.6
     drive_speed_m_s: float = 0.08
+    drive_accel_m_s2: float = 0.2
     peel_fraction: float = 0.55  # base force below this share of its force at clamping: stop
     peel_gap_m: float = 0.0015
     peel_ticks: int = 2  # consecutive ticks: a real peel builds up, a transient does not
@@ -141,6 +142,9 @@ class InchwormJump:
         self._returning = False
         self._adhered_ticks = 0
         self._via: np.ndarray | None = None
+        self._drive_v = 0.0
+        self._flat_q: np.ndarray | None = None
+        self._last_swing = Foot.FRONT
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -364,9 +368,13 @@ class InchwormJump:
         if p is Phase.RETURN:
             return self._return(obs)
         if p is Phase.MOBILE:
-            # both feet are down, so the arm is a closed chain: it holds the joints it landed
-            # with (the mobile pose, up to the landing's error); driving it to the nominal home
-            # pose would strain the chain and pry a foot off
+            # both feet are down, so the arm is a closed chain: it takes the joints that put
+            # both soles flat on one plane at the spacing they landed with (the mobile pose up
+            # to the landing's error); the nominal home pose would strain the chain and pry a
+            # foot off, and the landed joints leave a foot tilted once the arrays back off
+            if self._flat_q is None:
+                self._flat_q = self._flat_joints()
+            self._q = self._flat_q
             self.modes = [U, U]
             if self._elapsed(obs) >= cfg.settle_s:
                 self.succeeded = not self.aborted
@@ -374,9 +382,21 @@ class InchwormJump:
             return self._cmd(self._q)
         return self._cmd()
 
+    def _flat_joints(self) -> np.ndarray:
+        """Joints with the last-landed foot flat beside the other: same plane, yaw kept."""
+        base = self._last_swing.other
+        pose = self.kin.swing_in_base(self._q, base)
+        yaw = float(np.arctan2(pose[1, 0], pose[0, 0]))
+        flat = np.eye(4)
+        flat[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+        flat[:2, 3] = pose[:2, 3]
+        result = self.ik.reach(self._q, base, flat)
+        return result.q if result.reachable else self._q
+
     def _landed(self, obs: Observation) -> None:
         q = np.asarray(obs.joint_pos_rad, float)
         swing = self.swing
+        self._last_swing = swing
         self.pose[swing] = self.pose[swing.other] @ self.kin.swing_in_base(q, swing.other)
         self._q = q
         self.events.append(
@@ -426,6 +446,9 @@ class InchwormJump:
             self._enter(Phase.CLAMP, obs, f"at P_conv after {driven:.3f} m")
             return self._cmd()
         v = max(0.01, min(self.cfg.drive_speed_m_s, remaining * 2.0))
+        # ramp up: a wheel step to full speed makes the wheels slip on low-friction steel
+        v = min(v, self._drive_v + self.cfg.drive_accel_m_s2 * self.dt)
+        self._drive_v = v
         w = v / self.geo.wheel_radius_m
         return Command(wheel_speed_rad_s=(w, w, w, w), magnet_modes=(U, U))
 

@@ -331,11 +331,13 @@ def _plan_cross_beside(on_target, lowest: float, bases, reach: Reach, cfg: JumpC
 
 def _gathers(base: Surface, front: np.ndarray, reach: Reach, cfg: JumpConfig):
     """Rear-foot placements on the base close behind or beside `front`, reachable, clear of it:
-    (label, pose) pairs, nearest-reaching first (beside reaches farthest forward)."""
+    (label, pose) pairs, behind first (beside reaches farther forward)."""
     side = FOOT_WIDTH_M + 0.015
     xf, yf = front[0, 3], front[1, 3]
-    spots = [(xf - dx, yf + sy * side) for dx in (0.0, 0.05, 0.1) for sy in (1, -1)]
-    spots += [(xf - s_, yf) for s_ in (cfg.min_separation_m, cfg.min_separation_m + 0.05)]
+    # behind first: the arm folds up in its own plane (an inch-worm's arch); beside needs the
+    # yaw joints near their stops and seats the foot less reliably
+    spots = [(xf - s_, yf) for s_ in (cfg.min_separation_m, cfg.min_separation_m + 0.05)]
+    spots += [(xf - dx, yf + sy * side) for dx in (0.0, 0.05, 0.1) for sy in (1, -1)]
     for x, y in spots:
         pose = _on_plane(base, x, y)
         if pose is None or not base.foot_fits(pose, cfg.margin_m):

@@ -8,6 +8,15 @@ differential IK in the loop (`controllers.arm_ik`), touches down, and confirms t
 before the next step may release anything. After the last step both arrays go untouched and the
 arm returns to the mobile pose.
 
+Adhesion counts as confirmed only when it holds for several ticks in a row (one tick at contact
+force can be the edge of a tilted foot). After touch-down the foot is pressed a few millimetres
+into the face toward its planned pose, which turns a foot that met the steel on one edge flat.
+The swinging array backs off to untouched before it is released. The carry goes through a via
+pose kept clear of the target plane (a foot turning to face a wall would otherwise sweep its
+nose through it). Driving ramps its speed up (a wheel step slips on low-friction steel). Once
+both feet are down the arm takes the joints that put both soles flat on one plane at the
+landed spacing, not the nominal home pose (the arm is then a closed chain).
+
 A touch-down that does not come in time aborts: the foot goes back to where it lifted off and
 clamps there; nothing else is ever released. An array that touches but does not adhere (not
 steel) stops the jump where it is, both arrays touched: moving on could pry the base foot off.
@@ -303,8 +312,10 @@ class InchwormJump:
             start, goal, duration = self._segment
             reached = self._track(obs)
             dp, _ = pose_error(self._swing_in_base(self._q), goal)
-            if reached or (self._elapsed(obs) >= duration and dp < cfg.via_tolerance_m) or (
-                self._elapsed(obs) > duration + cfg.via_grace_s
+            if (
+                reached
+                or (self._elapsed(obs) >= duration and dp < cfg.via_tolerance_m)
+                or (self._elapsed(obs) > duration + cfg.via_grace_s)
             ):
                 self._via = None
                 clear = _offset(self._target_in_base(self.step.target), cfg.clearance_m)

@@ -10,7 +10,11 @@ Two gaits, chosen by the angle between the base and target planes:
 
 - `cross` (>= `cross_angle_deg`, e.g. a perpendicular wall, thesis 5.2.2): the front foot lands
   on the target with its x axis up the target's slope, far enough up that the rear foot fits
-  below it, then the rear foot follows to the mobile pose: two steps, as in Fig. 5.4;
+  below it, then the rear foot follows to the mobile pose: two steps, as in Fig. 5.4. Where
+  the target is beyond the arm's reach from the mobile pose, the rear foot first gathers up
+  behind (or beside) the front foot; where only the target's near part is in reach, the rear
+  foot lands beside the front one instead of below it and the front steps up to the mobile
+  spacing. The drive stops `wall_clearance_m` short of a rising target;
 - `walk` (near-parallel surfaces: steps up or down, gaps): with level feet the arm spans at most
   0.5 m, so the feet shuffle across one at a time (separation between `min_separation_m` and the
   reach the IK allows), landing only where a whole foot fits on steel.

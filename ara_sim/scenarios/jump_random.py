@@ -7,8 +7,11 @@ alone; the robot software never sees it.
 
 Success: a feasible target is jumped (both feet on the target face, mobile mode, no fall, no
 safety violation, no physics warning); an infeasible one is refused before any magnet changes
-(every command of the run keeps both arrays untouched). Refusing a
-feasible target and attempting an infeasible one are failures.
+(every command of the run keeps both arrays untouched). Refusing a feasible target and
+attempting an infeasible one are failures.
+
+Friction is that of every contact with the steel (MuJoCo takes the larger of two geoms'
+coefficients: the steel gets the drawn value and no robot geom keeps more).
 """
 
 from __future__ import annotations
@@ -38,7 +41,9 @@ def run_random(options: RunOptions) -> dict:
     config = replace(
         config,
         sensor=replace(config.sensor, noise_scale=config.sensor.noise_scale * p["noise_scale"]),
-        magnet_scale=tuple(a * b for a, b in zip(config.magnet_scale, p["magnet_scale"])),
+        magnet_scale=tuple(
+            a * b for a, b in zip(config.magnet_scale, p["magnet_scale"], strict=True)
+        ),
     )
     result = run_jump(
         "random-jump",

@@ -4,7 +4,9 @@
 on the target face (ground truth: on its plane and inside its outline, soles facing out), in
 mobile mode, with no fall, no safety violation and no physics warning; a refusal of a feasible
 target is a failure. The walk-gait fixtures (`step-down`, `step-up`, `gap`) are not registered
-yet: their plans are built (planners.jump) but not yet executed reliably.
+yet: their plans are built (planners.jump) but not yet executed reliably (the side-by-side
+gather seats its foot badly: the arm is near its yaw joints' stops; see the closing note of
+issue 5). `run_jump` also runs `jump-random`'s worlds (`ara_sim.scenarios.jump_random`).
 """
 
 from __future__ import annotations
@@ -156,4 +158,3 @@ def run_jump(
 )
 def jump_perpendicular(options: RunOptions) -> dict:
     return run_jump("perpendicular", options)
-

@@ -77,3 +77,18 @@ def test_one_tick_respects_the_joint_speed_limit(ik):
         assert np.all(np.abs(q_next - q) <= ik.config.max_speed_rad_s * dt + 1e-6)
         assert ik.kin.within_limits(q_next)
         q = q_next
+
+
+def test_an_infeasible_qp_holds_the_arm_still(monkeypatch):
+    import mink
+
+    ik = ArmIK()
+    q = home_arm() + 0.1
+    target = ik.kin.swing_in_base(home_arm(), Foot.REAR)
+
+    def no_solution(*args, **kwargs):
+        raise mink.NoSolutionFound("daqp")
+
+    monkeypatch.setattr(mink, "solve_ik", no_solution)
+    out = ik.step(q, Foot.REAR, target, 0.02)
+    assert np.array_equal(out, q) and ik.failures == 1

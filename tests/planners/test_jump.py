@@ -83,3 +83,40 @@ def test_foot_fits_is_exact_containment():
     edge[0, 3] = 1.0 - 0.105 - 0.005  # 5 mm from the edge: inside the steel, not the margin
     assert not s.foot_fits(edge, margin_m=0.01) and s.foot_fits(edge, margin_m=0.0)
     assert box(0, 0, 1, 1).equals(s.outline.envelope) or s.outline.area == pytest.approx(1.0)
+
+
+PILLAR_M = 0.112 + 0.02 + 0.163  # sole to joint 1 / joint 6 (models/README.md)
+
+
+def _pillar_top(pose: np.ndarray) -> np.ndarray:
+    return pose[:3, 3] + PILLAR_M * pose[:3, 2]
+
+
+def test_the_drive_stops_short_of_the_wall(reach):
+    # the floor runs right up to the wall: the front foot's nose must stay 3 cm clear of it
+    plan = plan_jump(floor(0.55), wall(0.55), reach)
+    assert not isinstance(plan, Refusal), plan
+    assert plan.drive_m + 0.105 <= 0.55 - 0.03 + 1e-9
+
+
+def test_a_far_wall_is_reached_from_a_gathered_rear_foot(reach):
+    # the floor ends 0.3 m before the wall, which starts 0.1 m up: from the mobile pose at the
+    # floor's edge the rear foot's pillar is farther from any landing than the arm's 0.5 m
+    # span, so the rear foot must first come up to (or beside) the front foot
+    base = floor(0.2)
+    target = plate(
+        [-1, 0, 0],
+        [0.5, 0, 0.5],
+        [[0.5, -0.4, 0.1], [0.5, 0.4, 0.1], [0.5, 0.4, 1.0], [0.5, -0.4, 1.0]],
+    )
+    plan = plan_jump(base, target, reach)
+    assert not isinstance(plan, Refusal), plan
+    first, second = plan.steps[0], plan.steps[1]
+    assert first.swing == "rear" and first.surface == 0  # the gather, on the floor
+    assert base.foot_fits(first.target)
+    mobile_rear = np.eye(4)
+    mobile_rear[0, 3] = plan.drive_m - 0.5
+    assert np.linalg.norm(_pillar_top(second.target) - _pillar_top(mobile_rear)) > 0.5
+    assert np.linalg.norm(_pillar_top(second.target) - _pillar_top(first.target)) <= 0.5
+    for step in plan.steps[1:]:
+        assert target.foot_fits(step.target)

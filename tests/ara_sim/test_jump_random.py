@@ -113,8 +113,9 @@ def _regression() -> dict:
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured below the issue's 19/20: see the closing note (perception and reach of "
-    "the walk and cross gaits on random targets)",
+    reason="measured 11/20 (every infeasible target refused, no feasible one jumped yet: the "
+    "gathering first step pries the base foot off, walls beyond the camera's view are refused; "
+    "issue 5's closing note), below the issue's 19/20",
 )
 def test_twenty_random_jumps_no_fall():
     summary = _regression()

@@ -9,10 +9,8 @@ before the next step may release anything. After the last step both arrays go un
 arm returns to the mobile pose.
 
 Adhesion counts as confirmed only when it holds for several ticks in a row (one tick at contact
-force can be the edge of a tilted foot). After touch-down the IK keeps turning the foot onto its
-planned pose (flat on the face), so a foot that met the steel on one edge is not held tilted by
-the stiff servos; it stops moving as soon as the base foot's gap starts to open, and the peel
-check stays on until the landed foot holds.
+force can be the edge of a tilted foot). After touch-down the foot is pressed a few millimetres
+into the face toward its planned pose, which turns a foot that met the steel on one edge flat.
 The swinging array backs off to untouched before it is released. The carry goes through a via
 pose kept clear of the target plane (a foot turning to face a wall would otherwise sweep its
 nose through it). Driving ramps its speed up (a wheel step slips on low-friction steel). Once
@@ -53,8 +51,7 @@ class JumpConfig:
     contact_gap_m: float = 0.002
     contact_force_n: float = 150.0  # or this much contact force: touching (maybe on an edge)
     confirm_timeout_s: float = 2.0
-    press_m: float = 0.0  # after contact the foot is turned onto its planned pose (no push)
-    strain_gap_m: float = 0.01  # the base foot's gap opens this much: stop moving, hold
+    press_m: float = 0.004  # after contact the foot is pressed this far into the surface
     untouch_wait_s: float = 0.3
     release_wait_s: float = 0.7
     lift_m: float = 0.06
@@ -155,7 +152,6 @@ class InchwormJump:
         self._adhered_ticks = 0
         self._via: np.ndarray | None = None
         self._drive_v = 0.0
-        self._pressing = False
         self._flat_q: np.ndarray | None = None
         self._last_swing = Foot.FRONT
 
@@ -258,15 +254,12 @@ class InchwormJump:
             Phase.TRANSFER,
             Phase.APPROACH,
             Phase.DESCEND,
-            Phase.CONFIRM,  # the foot is pressed onto the face: the arm still moves
             Phase.RETURN,
         ):
             return False
         base = obs.feet[self.swing.other]
         floor = max(self.cfg.confirm_force_n, self.cfg.peel_fraction * self._clamp_force)
         weak = base.contact_force_n < floor or base.gap_m > self.cfg.peel_gap_m
-        if self.phase is Phase.CONFIRM and self.adhered(obs, self.swing):
-            weak = False  # the landed foot holds already: the base sharing its load is no peel
         self._weak_ticks = self._weak_ticks + 1 if weak else 0
         return self._weak_ticks >= self.cfg.peel_ticks
 
@@ -359,7 +352,6 @@ class InchwormJump:
             foot = obs.feet[self.swing]
             if foot.gap_m <= cfg.contact_gap_m or foot.contact_force_n >= cfg.contact_force_n:
                 self._q = np.asarray(obs.joint_pos_rad, float)  # stop pushing
-                self._pressing = True
                 self._enter(Phase.CONFIRM, obs, "contact")
                 return self._cmd(self._q)
             if self._track(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
@@ -369,9 +361,9 @@ class InchwormJump:
             if self.confirmed(obs, self.swing):
                 self._landed(obs)
                 return self._cmd(self._q)
-            # turn the sole onto the face: toward the planned touch-down pose (flat on the
-            # face, `press_m` in), so that a foot that met the steel on one edge is turned
-            # flat instead of held tilted by the stiff servos
+            # press the sole onto the face: toward the planned touch-down pose (flat on the
+            # face) a few millimetres in, so that a foot that met the steel on one edge is
+            # turned flat instead of held tilted by the stiff servos
             if self._elapsed(obs) > cfg.confirm_timeout_s:
                 # In contact but not held: moving again could pry the base off. Stop here with
                 # both arrays touched (the base still holds) and report.
@@ -381,13 +373,8 @@ class InchwormJump:
                 self._q = np.asarray(obs.joint_pos_rad, float)
                 self._enter(Phase.DONE, obs, self.abort_reason)
                 return self._cmd(self._q)
-            base = obs.feet[self.swing.other]
-            if base.gap_m > cfg.strain_gap_m or base.contact_force_n < 0.8 * self._clamp_force:
-                self._pressing = False  # the press strains the base foot: hold where it is
-                self._q = np.asarray(obs.joint_pos_rad, float)
-            if self._pressing:
-                goal = _offset(self._target_in_base(self.step.target), -cfg.press_m)
-                self._q = self.ik.step(self._q, self.swing.other, goal, self.dt)
+            goal = _offset(self._target_in_base(self.step.target), -cfg.press_m)
+            self._q = self.ik.step(self._q, self.swing.other, goal, self.dt)
             return self._cmd(self._q)
         if p is Phase.RETURN:
             return self._return(obs)

@@ -4,9 +4,14 @@ Each foot's permanent-magnet array pulls on steel with a force that falls with t
 We use a dipole-like law F(g) = F0 * s / (1 + g / g0)^2 with the holding force at contact
 F0 = 1500 N and g0 = 1.46 mm, so F(1 mm) = 0.35 F0 = 525 N per array (untouched mode) and
 F(12 mm) = 18 N (released); `s` scales one array (randomisation, a weak-array fault).
-models/README.md gives the reasoning. The twin measures g every physics step as the smallest
-distance among the array's contacts (only steel geoms collide with arrays, within the 30 mm
-detection gap), and sets the array's adhesion actuator to F(g); no contact means no force.
+models/README.md gives the reasoning. Each physics step the twin takes g as the nearest distance
+among the array's contacts (only steel geoms collide with arrays, within the 30 mm detection gap)
+and sets the array's adhesion actuator to F(g); no contact means no force. While an array hovers
+(untouched), g is instead the range under its centre (its range sensor), where that agrees with
+the nearest steel: with the nearest distance, a hovering foot that tilts by half a degree (its
+wheels sit mid-foot) brings one corner nearer, pulls harder the more it tilts, and snaps down.
+A touched array keeps the nearest distance: pressed onto the steel, any part in contact pulls
+it flat with F0.
 """
 
 from __future__ import annotations
@@ -35,19 +40,34 @@ class MagnetLaw:
 class MagnetArrays:
     """Sets both adhesion actuators from the measured gaps; call `update()` before each step.
 
-    The gap comes from each array's `*_array_steel` contact sensor (smallest distance among
-    the array's contacts, which exist only with steel within the detection gap); it is the value
-    MuJoCo computed in the previous step, a one-step (4 ms) lag.
+    Hovering (untouched, `hover[k]`, set by the twin), the gap is the array's air gap at its
+    centre: the range under it (the `*_gap` rangefinder, less its 0.5 mm inset) wherever that
+    agrees within `agree_m` with the nearest steel the array's `*_array_steel` contact sensor
+    finds, and the pull is levelled (`_level`); else, and always when touched or released, that
+    nearest distance. Both sensors are the values MuJoCo computed in the previous step (4 ms).
     """
 
-    def __init__(self, model: mujoco.MjModel, prefix: str, law: MagnetLaw | None = None):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        prefix: str,
+        law: MagnetLaw | None = None,
+        range_inset_m: float = 0.0005,
+        agree_m: float = 0.004,
+    ):
         self.law = law or MagnetLaw()
-        self.actuator_ids = [model.actuator(f"{prefix}{f}_magnet").id for f in ("front", "rear")]
-        self.sensor_adr = [
-            int(model.sensor_adr[model.sensor(f"{prefix}{f}_array_steel").id])
-            for f in ("front", "rear")
+        self.range_adr = [
+            int(model.sensor_adr[model.sensor(f"{prefix}{f}_gap").id]) for f in ("front", "rear")
         ]
+        self.range_inset_m = range_inset_m
+        self.agree_m = agree_m
+        self.actuator_ids = [model.actuator(f"{prefix}{f}_magnet").id for f in ("front", "rear")]
+        sensors = [model.sensor(f"{prefix}{f}_array_steel") for f in ("front", "rear")]
+        self.sensor_adr = [int(model.sensor_adr[s.id]) for s in sensors]
+        self.geom_ids = [model.geom(f"{prefix}{f}_array").id for f in ("front", "rear")]
+        self.body_ids = [model.geom_bodyid[g] for g in self.geom_ids]
         self.scale = [1.0, 1.0]
+        self.hover = [True, True]  # untouched: the twin sets these from the lift modes
         self.gap_m = [float("inf"), float("inf")]
         self.force_n = [0.0, 0.0]
 
@@ -58,8 +78,13 @@ class MagnetArrays:
         f0, g0, reach = law.holding_force_n, law.decay_m, law.reach_m
         for k in (0, 1):
             adr = self.sensor_adr[k]
+            centred = False  # hovering over steel: the pull is levelled (`_level`)
             if sd[adr] > 0.0:
                 g = float(sd[adr + 1])
+                r = float(sd[self.range_adr[k]])
+                if self.hover[k] and r >= 0.0 and abs(r - self.range_inset_m - g) <= self.agree_m:
+                    g = r - self.range_inset_m
+                    centred = True
                 self.gap_m[k] = g
                 if g <= reach:
                     g = g if g > 0.0 else 0.0
@@ -71,3 +96,34 @@ class MagnetArrays:
                 f = 0.0
             self.force_n[k] = f
             ctrl[self.actuator_ids[k]] = f
+            self._level(data, k, f if centred else 0.0)
+
+    def _level(self, data: mujoco.MjData, k: int, f: float) -> None:
+        """Make the actuator's pull act as the array's: `f` along its normal, no moment.
+
+        MuJoCo splits an adhesion actuator's force equally over the body's contacts, along each
+        contact's normal. Where two steel boxes overlap (a bar junction) those contacts crowd to
+        one side: the split puts 10-20 N m on a hovering foot, which no magnet array does.
+        While an array hovers over steel, an external wrench on it cancels the difference
+        between that split and a pull `f` straight along its normal through its centre
+        (f = 0: nothing is applied).
+        """
+        body = self.body_ids[k]
+        xfrc = data.xfrc_applied[body]
+        xfrc[:] = 0.0
+        if f <= 0.0 or data.ncon == 0:
+            return
+        con = data.contact
+        geoms = con.geom
+        gid = self.geom_ids[k]
+        first = geoms[:, 0] == gid
+        mask = first | (geoms[:, 1] == gid)
+        n = int(mask.sum())
+        if n == 0:
+            return
+        normal = con.frame[mask, :3]
+        pull = np.where(first[mask, None], normal, -normal) * (f / n)  # towards the steel
+        arm = con.pos[mask] - data.xipos[body]
+        down = -data.xmat[body].reshape(3, 3)[:, 2]
+        xfrc[:3] = f * down - pull.sum(axis=0)
+        xfrc[3:] = -np.cross(arm, pull).sum(axis=0)

@@ -146,6 +146,7 @@ class Twin:
 
     def set_magnet_modes(self, modes: tuple[MagnetMode, MagnetMode]) -> None:
         self.modes = list(modes)
+        self.magnets.hover = [m is MagnetMode.UNTOUCHED for m in self.modes]
 
     # ----------------------------------------------------------------------------- stepping
     def step(self, n: int = 1) -> None:

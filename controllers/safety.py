@@ -105,7 +105,8 @@ class SafetyGuard:
         if moving and any(m is not U for m in modes):
             self._flag("wheels_outside_mobile")
             wheels, moving = (0.0, 0.0, 0.0, 0.0), False
-        if moving and any(not (0.0 <= f.gap_m <= cfg.steel_gap_m) for f in obs.feet):
+        # a gap at or just below zero is an array at the steel (pressed or noisy), not off it
+        if moving and any(not (f.gap_m <= cfg.steel_gap_m) for f in obs.feet):
             self._flag("off_steel")
             wheels = (0.0, 0.0, 0.0, 0.0)
         if target is not None:

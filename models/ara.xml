@@ -214,7 +214,8 @@
     <jointpos name="rear_lift_pos" joint="rear_lift"/>
     <contact name="front_array_force" body1="front_array" data="found force" reduce="netforce"/>
     <contact name="rear_array_force" body1="rear_array" data="found force" reduce="netforce"/>
-    <!-- nearest steel under each array (arrays only collide with steel): drives the magnet law -->
+    <!-- nearest steel under each array (arrays only collide with steel): with the range sensor
+         under the array's centre it drives the magnet law (ara_sim/magnets.py) -->
     <contact name="front_array_steel" body1="front_array" data="found dist" reduce="mindist"/>
     <contact name="rear_array_steel" body1="rear_array" data="found dist" reduce="mindist"/>
   </sensor>

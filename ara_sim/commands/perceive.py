@@ -16,16 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from perception.area import FOOT_W_L_M
-from perception.boundary import outline_polygon
-from perception.cloud import PointCloud, check_transform, load_cloud, to_robot, voxel_downsample
+from perception.cloud import PointCloud, check_transform, load_cloud, to_robot
 from perception.errors import AraError, InputError
-from perception.planes import detect_planes
-from perception.segmentation import MODES, check_points_xy, segment
+from perception.segmentation import MODES
+from perception.structure import segment_structure
 from perception.switching import SwitchConfig, decide_from_camera, switching_decision
 
 # optical frame (x right, y down, z forward) to base frame (x forward, y left, z up)
 LEVEL_CAMERA = np.array([[0.0, 0, 1, 0], [-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 0, 1]])
-STRUCTURE_VOXEL_M = 0.025
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -156,31 +154,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _segmentation(robot: PointCloud, args, config: SwitchConfig):
     """Algorithm 3 on the steel plane at base height (else the largest plane) of the cloud."""
-    down = voxel_downsample(robot, 0.01)
-    planes = detect_planes(down.points, config.ransac, seed=args.seed, up=np.array([0, 0, 1.0]))
-    if not planes:
-        return None, None, "no plane to segment"
-    at_base = [
-        p
-        for p in planes
-        if abs(p.centroid[2] - config.base_height_m) <= config.height_tolerance_m
-        and abs(p.normal[2]) > 0.98
-    ]
-    # nearest the robot's own height: the ground under thin bars is within the tolerance too
-    plane = (
-        min(at_base, key=lambda p: abs(p.centroid[2] - config.base_height_m))
-        if at_base
-        else planes[0]
-    )
-    xy = down.points[plane.inliers, :2]
-    grid = voxel_downsample(PointCloud(np.c_[xy, np.zeros(len(xy))], "robot"), STRUCTURE_VOXEL_M)
-    xy = grid.points[:, :2]
-    try:
-        check_points_xy(xy, minimum=8)
-        seg = segment(xy, mode=args.mode, seed=args.seed)
-    except InputError as exc:
-        return None, None, str(exc)
-    return seg, outline_polygon(xy, STRUCTURE_VOXEL_M, close_cells=2), ""
+    return segment_structure(robot, mode=args.mode, seed=args.seed, config=config)[:3]
 
 
 def _navigation(seg, outline, args) -> dict:

@@ -137,3 +137,37 @@ def test_nothing_sticks_to_non_steel():
 def test_frame_quat_is_a_rotation():
     q = np.asarray(frame_quat(np.array([0, 0, 1.0]), np.array([-1.0, 0, 0])))
     assert np.linalg.norm(q) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_hovering_arrays_stay_clear_of_the_steel_across_a_junction(seed):
+    """Driving over a bar junction (two steel boxes overlapping under the arrays), every foot
+    stays level within a third of a degree and every array at least half a millimetre clear:
+    truth from the physics (foot orientations, the range under the arrays)."""
+    from ara_sim.sim_backend import SimBackend, SimConfig
+    from controllers.kinematics import Foot
+    from controllers.steer import LineDrive, RobotPose
+    from scenes.catalog import build_scene
+
+    spec = build_scene("cross", seed)
+    backend = SimBackend(spec, SimConfig(seed=seed))
+    backend.configure()
+    backend.activate()
+    twin = backend.twin
+    spawn = spec.truth.spawn
+    yaw, p0 = spawn["yaw"], np.asarray(spawn["pos"][:2], float)
+    d = -p0 @ np.array([np.cos(yaw), np.sin(yaw)])  # the junction (world origin) straight ahead
+    pose = RobotPose()
+    drive = LineDrive(pose, Foot.FRONT, np.zeros(2), np.array([1.0, 0.0]), d + 0.5, lambda *p: True)
+    obs = backend.read()
+    worst_tilt, min_gap = 0.0, np.inf
+    while not drive.done:
+        backend.write(drive.update(obs))
+        obs = backend.read()
+        for k in (0, 1):
+            z_axis = twin.foot_pose(k)[1][:, 2]
+            worst_tilt = max(worst_tilt, float(np.degrees(np.arccos(min(1.0, z_axis[2])))))
+            min_gap = min(min_gap, twin.measured_gap(k))
+    assert worst_tilt < 0.33
+    assert min_gap > 0.0005
+    assert backend.safety.falls == 0 and backend.safety.total_violations == 0

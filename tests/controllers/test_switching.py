@@ -89,7 +89,7 @@ def check(obs: Observation, cmd: Command) -> list[str]:
         broken.append("wheels outside mobile mode")
     if moving and not obs.link_ok:
         broken.append("moving with the link lost")
-    if moving and any(not (0 <= f.gap_m <= 0.01) for f in obs.feet):
+    if moving and any(not (f.gap_m <= 0.01) for f in obs.feet):  # at or below 0: at the steel
         broken.append("driving off the steel")
     if cmd.joint_target_rad is not None:
         q = np.asarray(cmd.joint_target_rad)

@@ -14,6 +14,7 @@ from shapely.geometry import Point, Polygon
 from ara_sim import ConfigError
 from scenes.catalog import SCENES, build_scene
 from scenes.flat_bars import SHAPES, FlatBarParams
+from scenes.flat_world import STAGGER_M
 from scenes.truth import SceneTruth
 from scenes.world import compose, to_xml
 
@@ -63,9 +64,12 @@ def test_flat_bar_truth_matches_geometry(shape):
             [p[:2] for p in surface.outline], [[q[:2] for q in h] for h in surface.holes]
         )
         top = surface.offset
+        # bar k's box stands k x STAGGER_M proud (scenes.flat_world): the ray meets the highest
+        stagger = STAGGER_M * (len(spec.truth.bars) + 1)
         for x, y in sample_in(poly, rng, 40):
             dist, g = cast(model, data, (x, y, top + 0.5), (0, 0, -1))
-            assert is_steel(model, g) and dist == pytest.approx(0.5, abs=1e-6), (shape, seed, x, y)
+            assert is_steel(model, g), (shape, seed, x, y)
+            assert 0.5 - stagger - 1e-6 <= dist <= 0.5 + 1e-6, (shape, seed, x, y)
             assert surface.contains(np.array([x, y, top]))
         lo, hi = np.array(poly.bounds[:2]) - 0.3, np.array(poly.bounds[2:]) + 0.3
         misses = 0

@@ -1,0 +1,138 @@
+"""An inspection run: the planned drives and pivot steps, executed one after the other.
+
+The plan (`planners.inspection.plan_inspection`, in the map frame: the robot's base frame when
+it planned) becomes `controllers.steer.LineDrive` and `controllers.pivot.PivotStep` in turn, on
+one `RobotPose` (front foot from wheel odometry, rear from the arm's kinematics). A drive
+stopped by the steel-edge guard short of its goal, or a pivot that could not land, ends the run
+where it is, in mobile mode (or with both feet clamped if a foot could not land back): the robot
+never drives on into the unknown.
+
+Every `switch_every_s` the switching decision S (Eq. 3.1: plane, foot area, height, from
+`perception.switching`) is evaluated on a camera frame and kept in `decisions`; on one plane
+it should say mobile, and the run counts the frames where it did not (`switching_refusals`):
+they are logged, not acted on (the route already keeps the robot on its plane).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from controllers.hardware import Command, MagnetMode, Observation
+from controllers.kinematics import Foot
+from controllers.pivot import PivotStep
+from controllers.steer import LineDrive, RobotPose, SteerConfig
+from perception.switching import decide_from_camera
+from planners.inspection import Drive, InspectionPlan
+
+U = MagnetMode.UNTOUCHED
+FEET = {"front": Foot.FRONT, "rear": Foot.REAR}
+
+
+class InspectionRun:
+    def __init__(
+        self,
+        plan: InspectionPlan,
+        footprint_ok: Callable[[np.ndarray, np.ndarray], bool],
+        control_period_s: float = 0.02,
+        steer: SteerConfig | None = None,
+        blocked_tolerance_m: float = 0.02,
+        switch_every_s: float = 2.0,
+    ):
+        self.plan = plan
+        self.footprint_ok = footprint_ok
+        self.dt = control_period_s
+        self.steer = steer or SteerConfig()
+        self.blocked_tolerance_m = blocked_tolerance_m
+        self.pose = RobotPose()
+        self.index = 0
+        self.current = None
+        self.failed = False
+        self.reason = ""
+        self.events: list[tuple[float, str]] = []
+        self.pivots_done = 0
+        self.driven_m = 0.0
+        self._hold: Command | None = None
+        self.switch_every_s = switch_every_s
+        self.decisions: list[tuple[float, bool]] = []
+        self.pending = None  # (decision, frame) not yet handed to a recorder
+        self._last_switch = -float("inf")
+
+    @property
+    def done(self) -> bool:
+        return self.failed or self.index >= len(self.plan.actions)
+
+    @property
+    def succeeded(self) -> bool:
+        return not self.failed and self.index >= len(self.plan.actions)
+
+    def _start(self, action, obs: Observation) -> None:
+        if isinstance(action, Drive):
+            self.current = LineDrive(
+                self.pose,
+                FEET[action.lead],
+                action.origin,
+                action.direction,
+                action.stop_at,
+                self.footprint_ok,
+                self.steer,
+                self.dt,
+            )
+            note = f"drive {action.lead} leading {action.stop_at:.2f} m"
+        else:
+            self.current = PivotStep(
+                self.pose, FEET[action.base], action.angle_rad, steer=self.steer
+            )
+            note = f"pivot about the {action.base} foot by {np.degrees(action.angle_rad):.0f} deg"
+        self.events.append((obs.time_s, f"action {self.index}: {note}"))
+
+    @property
+    def switching_refusals(self) -> int:
+        return sum(not s for _, s in self.decisions)
+
+    def _switching(self, obs: Observation) -> None:
+        frame = obs.depth
+        if frame is None or not frame.valid or obs.time_s - self._last_switch < self.switch_every_s:
+            return
+        self._last_switch = obs.time_s
+        decision = decide_from_camera(frame.points_camera_m, frame.camera_to_base)
+        self.decisions.append((obs.time_s, bool(decision.S)))
+        self.pending = (decision, frame)
+
+    def update(self, obs: Observation) -> Command:
+        self._switching(obs)
+        if self.done:
+            return self._hold or Command(magnet_modes=(U, U))
+        if self.current is None:
+            self._start(self.plan.actions[self.index], obs)
+        cmd = self.current.update(obs)
+        if self.current.done:
+            self._finish(obs, cmd)
+        return cmd
+
+    def _finish(self, obs: Observation, cmd: Command) -> None:
+        action = self.plan.actions[self.index]
+        if isinstance(action, Drive):
+            self.driven_m += self.current.travelled_m
+            short = self.current.remaining()
+            if self.current.blocked and short > self.blocked_tolerance_m:
+                self._fail(
+                    obs, f"the steel ends {short:.2f} m before the goal of action {self.index}", cmd
+                )
+                return
+        else:
+            self.events.extend(self.current.events)
+            if self.current.failed:
+                self._fail(obs, f"pivot {self.index} failed: {self.current.events[-1][1]}", cmd)
+                return
+            self.pivots_done += 1
+        self.index += 1
+        self.current = None
+        self._hold = Command(joint_target_rad=cmd.joint_target_rad, magnet_modes=(U, U))
+
+    def _fail(self, obs: Observation, reason: str, cmd: Command) -> None:
+        self.failed = True
+        self.reason = reason
+        self.events.append((obs.time_s, f"stopped: {reason}"))
+        self._hold = Command(joint_target_rad=cmd.joint_target_rad, magnet_modes=cmd.magnet_modes)

@@ -1,0 +1,287 @@
+"""From an inspection route to the robot's manoeuvres: straight drives and pivot steps.
+
+The route (Algorithm 5, over the structure graph of Algorithm 4) is a walk through graph nodes;
+each piece between two nodes is a *leg*, a straight run along one member's centre line. The
+robot drives each leg with one foot leading (`controllers.steer.LineDrive`), and changes legs:
+
+- straight on (the next leg within 12 deg): the lead foot drives to the node and on;
+
+- at a dead end (the next leg comes straight back): it drives as far as its footprint stays on
+  the steel, then drives back the other way, the other foot leading;
+- at a turn: by a pivot step (`controllers.pivot.PivotStep`) about the foot it stops on the
+  node: the other foot swings round to the next leg, either ahead (the robot keeps its leading
+  foot) or behind. Which foot, and which side, is the first candidate whose stop pose and final
+  pose both keep the whole footprint on the steel (`planners.free_space.FreeSpace`) and whose
+  swing is within the yaw joints' range; candidates that leave the camera (front) foot leading
+  come first. Where no pivot reaches the next member (a stub shorter than the robot), the
+  robot leaves it to the camera and goes on where the route comes back to that node; the plan
+  lists such legs as `skipped`.
+
+Frame: the map frame the route is given in (metres, radians). The robot starts with its front
+foot at `front` and its rear foot at `rear`, and first moves along its own axis onto the route's
+start (a route begins at a bar's end, usually behind the robot: it backs up to cover it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planners.errors import MotionPlanError
+from planners.free_space import FreeSpace
+
+SPACING_M = 0.5
+MAX_SWING_RAD = 2.85
+MERGE_DEG = 12.0
+REVERSE_DEG = 168.0
+JUNCTION_M = 0.3  # the route is back at a junction when a leg starts this close to it
+
+
+@dataclass(frozen=True)
+class Drive:
+    lead: str  # "front" or "rear": the foot ahead in the direction of motion
+    origin: np.ndarray  # (2,) a point of the line
+    direction: np.ndarray  # (2,) unit, the direction of motion
+    stop_at: float  # where the lead foot stops, metres along `direction` from `origin`
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.origin + self.stop_at * self.direction
+
+
+@dataclass(frozen=True)
+class Pivot:
+    base: str  # the foot that stays clamped
+    angle_rad: float  # counter-clockwise swing of the other foot about it
+    at: np.ndarray  # (2,) the base foot's position
+
+
+@dataclass(frozen=True)
+class InspectionPlan:
+    legs: tuple[tuple[np.ndarray, np.ndarray], ...]
+    actions: tuple[Drive | Pivot, ...]
+    length_m: float  # the route's length (legs), metres
+    skipped: tuple[int, ...] = ()  # legs no pivot could reach: seen from the node only
+
+    @property
+    def pivots(self) -> int:
+        return sum(isinstance(a, Pivot) for a in self.actions)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    """Counter-clockwise angle from direction a to direction b, in (-pi, pi]."""
+    return math.atan2(a[0] * b[1] - a[1] * b[0], float(a @ b))
+
+
+def _intersection(a1, b1, a2, b2) -> np.ndarray | None:
+    d1, d2 = b1 - a1, b2 - a2
+    den = d1[0] * d2[1] - d1[1] * d2[0]
+    if abs(den) < 1e-9:
+        return None
+    t = ((a2[0] - a1[0]) * d2[1] - (a2[1] - a1[1]) * d2[0]) / den
+    return a1 + t * d1
+
+
+def legs_from_route(
+    points: np.ndarray, kinds: list[str] | None = None, max_shift_m: float = 0.6
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """A route's node positions (k, 2) as straight legs (start, end).
+
+    With the node `kinds` ("junction" for a cross area's centre node), a passage through a cross
+    area (border -> junction -> border) turns where the two members' centre lines meet, not at
+    the area's centroid (off both lines on a K); where they meet too far from the area (over
+    `max_shift_m` from its borders), it turns at the centroid. Straight on or straight back
+    through an area, the legs join the two border nodes. Without kinds, each piece is a leg.
+    """
+    pts = [np.asarray(p, float) for p in points]
+    kinds = list(kinds) if kinds is not None else ["end"] * len(pts)
+    bars: list[tuple[np.ndarray, np.ndarray, np.ndarray | None]] = []  # (a, b, junction before)
+    via = None
+    for i in range(len(pts) - 1):
+        if kinds[i + 1] == "junction":
+            via = pts[i + 1]
+        if "junction" in (kinds[i], kinds[i + 1]) or np.linalg.norm(pts[i + 1] - pts[i]) < 1e-6:
+            continue
+        bars.append((pts[i], pts[i + 1], via))
+        via = None
+    if not bars:
+        bars = [
+            (p, q, None)
+            for p, q in zip(pts[:-1], pts[1:], strict=True)
+            if np.linalg.norm(q - p) > 1e-6
+        ]
+    if not bars:
+        raise MotionPlanError("the route has no length")
+    legs = [[bars[0][0], bars[0][1]]]
+    for a2, b2, junction in bars[1:]:
+        a1, b1 = legs[-1]
+        if np.linalg.norm(b1 - a2) < 1e-6:
+            legs.append([a2, b2])
+            continue
+        turn = abs(math.degrees(_angle(b1 - a1, b2 - a2)))
+        if not MERGE_DEG <= turn <= REVERSE_DEG:
+            legs.append([b1, a2])
+            legs.append([a2, b2])
+            continue
+        x = _intersection(a1, b1, a2, b2)
+        if x is None or max(np.linalg.norm(x - b1), np.linalg.norm(x - a2)) > max_shift_m:
+            x = junction if junction is not None else (b1 + a2) / 2
+        legs[-1][1] = x
+        legs.append([x, b2])
+    return [(a, b) for a, b in legs if np.linalg.norm(b - a) > 1e-6]
+
+
+class _Robot:
+    """The planner's idea of where the feet are (front, rear)."""
+
+    def __init__(self, front: np.ndarray, rear: np.ndarray):
+        self.feet = {"front": np.asarray(front, float), "rear": np.asarray(rear, float)}
+
+    def other(self, foot: str) -> str:
+        return "rear" if foot == "front" else "front"
+
+
+def plan_inspection(
+    route_points: np.ndarray,
+    free_space: FreeSpace,
+    kinds: list[str] | None = None,
+    front: np.ndarray = (0.0, 0.0),
+    rear: np.ndarray = (-SPACING_M, 0.0),
+    step_m: float = 0.005,
+) -> InspectionPlan:
+    """The manoeuvres that walk `route_points` (k, 2) with the feet starting at front / rear."""
+    legs = legs_from_route(np.asarray(route_points, float), kinds)
+    fs = free_space
+
+    def valid(mid: np.ndarray, direction: np.ndarray) -> bool:
+        yaw = math.atan2(direction[1], direction[0])
+        return fs.valid_pose(float(mid[0]), float(mid[1]), yaw)
+
+    def farthest(lead_from: np.ndarray, d: np.ndarray, limit: float) -> float:
+        """How far the lead foot can go along d (<= limit) with the footprint on steel, one step
+        short of the last valid pose (so the drive's own guard never meets the edge exactly)."""
+        reach, t = 0.0, 0.0
+        while t <= limit + 1e-9:
+            mid = lead_from + t * d - 0.5 * SPACING_M * d
+            if not valid(mid, d):
+                break
+            reach = t
+            t += step_m
+        return max(0.0, reach - step_m) if t <= limit + 1e-9 else reach
+
+    robot = _Robot(np.asarray(front, float), np.asarray(rear, float))
+    actions: list[Drive | Pivot] = []
+
+    def drive(lead: str, direction: np.ndarray, distance: float, line: np.ndarray) -> None:
+        """The lead foot `distance` further along the line through `line`: the robot steers
+        onto that line (a leg's centre line), so lateral offsets do not build up."""
+        if distance <= 1e-3:
+            return
+        stop = float((robot.feet[lead] - line) @ direction) + distance
+        actions.append(Drive(lead, np.asarray(line, float).copy(), direction, stop))
+        robot.feet[lead] = line + stop * direction
+        robot.feet[robot.other(lead)] = robot.feet[lead] - SPACING_M * direction
+
+    def lead_for(d: np.ndarray) -> str:
+        f, r = robot.feet["front"], robot.feet["rear"]
+        return "front" if (f - r) @ d > 0 else "rear"
+
+    # first onto the route's start: along the robot's own axis to where the start node projects
+    # on it (usually behind the robot, at the end of the bar it stands on); a dead end there
+    # makes the robot back up as far as the steel allows, a member there makes it turn
+    f0, r0 = robot.feet["front"], robot.feet["rear"]
+    axis = _unit(f0 - r0)
+    start = legs[0][0]
+    along = float((start - f0) @ axis)
+    if abs(along) > 0.05:
+        legs.insert(0, (f0.copy(), f0 + along * axis))
+        lead_in = 1
+    else:
+        lead_in = 0
+
+    skipped: list[int] = []
+    i = 0
+    while i < len(legs):
+        a, b = legs[i]
+        d = _unit(b - a)
+        lead = lead_for(d)
+        to_node = float((b - robot.feet[lead]) @ d)
+        j = i + 1
+        while True:
+            nxt = legs[j] if j < len(legs) else None
+            if nxt is None or abs(math.degrees(_angle(d, nxt[1] - nxt[0]))) >= REVERSE_DEG:
+                # the route's end or a dead end: as far as the steel allows (past the node if
+                # it does: the graph's end node sits a little inside the steel's end)
+                drive(lead, d, farthest(robot.feet[lead], d, to_node + 0.3), a)
+                break
+            d_next = _unit(nxt[1] - nxt[0])
+            if abs(math.degrees(_angle(d, d_next))) < MERGE_DEG:  # straight on: to the node
+                drive(lead, d, to_node, a)
+                break
+            choice = _turn(robot, lead, robot.other(lead), b, d, d_next, valid)
+            if choice is not None:
+                base_dist, base, angle, new_pos = choice
+                drive(lead, d, base_dist, a)
+                actions.append(Pivot(base, angle, robot.feet[base].copy()))
+                robot.feet[robot.other(base)] = new_pos
+                break
+            # no pivot reaches the next member (a stub shorter than the robot, say): leave it
+            # to the camera and go on with the route where it comes back to this node
+            back = next(
+                (k for k in range(j + 1, len(legs)) if np.linalg.norm(legs[k][0] - b) < JUNCTION_M),
+                None,
+            )
+            if back is None:
+                raise MotionPlanError(
+                    f"no pivot turns the robot from leg {i} to leg {j} at "
+                    f"({b[0]:.2f}, {b[1]:.2f}) with the footprint on the steel"
+                )
+            skipped.extend(range(j, back))
+            j = back
+            legs[j] = (b.copy(), legs[j][1])  # it resumes from where the robot is: this node
+        i = j
+    route_legs = legs[lead_in:]
+    length = float(sum(np.linalg.norm(e - s) for s, e in route_legs))
+    return InspectionPlan(
+        tuple(route_legs),
+        tuple(actions),
+        length,
+        tuple(k - lead_in for k in skipped if k >= lead_in),
+    )
+
+
+def _turn(robot, lead, trail, node, d, d_next, valid):
+    """The first workable pivot at `node`: (lead's drive, base foot, swing angle, its landing)."""
+    candidates = []
+    # the lead foot stops on the node (its stop pose is on this leg), or the trailing foot does
+    # (the lead then stands half a span past the node, which must be steel)
+    for base in (lead, trail):
+        offset = 0.0 if base == lead else SPACING_M
+        lead_stop = float((node - robot.feet[lead]) @ d) + offset
+        mid_stop = node + (offset - 0.5 * SPACING_M) * d
+        if lead_stop < -0.03 or not valid(mid_stop, d):  # past the node already, or no room
+            continue
+        lead_stop = max(lead_stop, 0.0)
+        swing_from = d * (-1.0 if base == lead else 1.0)  # base -> swinging foot, before
+        for side in (1.0, -1.0):  # the swinging foot lands ahead of / behind the base
+            swing_to = side * d_next
+            angle = _angle(swing_from, swing_to)
+            if abs(angle) > MAX_SWING_RAD:
+                continue
+            new_pos = node + SPACING_M * swing_to
+            mid = node + 0.5 * SPACING_M * swing_to
+            if not valid(mid, d_next):
+                continue
+            swinging = robot.other(base)
+            front_leads = (swinging == "front") == (side > 0)
+            candidates.append((not front_leads, abs(angle), (lead_stop, base, angle, new_pos)))
+    if not candidates:
+        return None
+    candidates.sort(key=lambda c: (c[0], c[1]))
+    return candidates[0][2]

@@ -23,7 +23,6 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-import mujoco
 import numpy as np
 
 from ara_sim.backends import make_backend
@@ -53,7 +52,6 @@ SEEN_TOL_M = 0.03
 WHEEL_AND_ARRAY = Footprint(
     foot_length_m=0.18, foot_width_m=0.16, wheel_dx_m=0.0, wheel_dy_m=0.08, margin_m=0.01
 )
-_LAST: dict = {}  # the last run, for debugging
 
 
 class CoverageTracker:
@@ -196,7 +194,6 @@ def run_inspect(shape: str, options: RunOptions) -> dict:
     plan = planning["plan"]
     plan_wall_s = time.perf_counter() - wall0
     run = InspectionRun(plan, planning["feet_ok"], backend.control_period_s)
-    _LAST["run"], _LAST["twin"] = run, backend.twin
     guarded = Guarded(run)
     tracker = CoverageTracker(backend, spec)
     with session(backend, options, f"inspect-{shape}") as recorder:
@@ -307,4 +304,3 @@ def _register(shape: str) -> None:
 for _shape in SHAPES:
     _register(_shape)
 del _shape
-_ = mujoco  # the tracker reads the twin's MuJoCo camera

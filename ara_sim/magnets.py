@@ -116,14 +116,31 @@ class MagnetArrays:
         con = data.contact
         geoms = con.geom
         gid = self.geom_ids[k]
-        first = geoms[:, 0] == gid
-        mask = first | (geoms[:, 1] == gid)
-        n = int(mask.sum())
-        if n == 0:
+        idx = np.flatnonzero((geoms[:, 0] == gid) | (geoms[:, 1] == gid))
+        if idx.size == 0:
             return
-        normal = con.frame[mask, :3]
-        pull = np.where(first[mask, None], normal, -normal) * (f / n)  # towards the steel
-        arm = con.pos[mask] - data.xipos[body]
-        down = -data.xmat[body].reshape(3, 3)[:, 2]
-        xfrc[:3] = f * down - pull.sum(axis=0)
-        xfrc[3:] = -np.cross(arm, pull).sum(axis=0)
+        # A handful of contacts: plain floats beat numpy's per-call cost (this runs every step).
+        s = f / idx.size
+        cx, cy, cz = data.xipos[body].tolist()
+        fx = fy = fz = mx = my = mz = 0.0  # the split's force and moment about the centre
+        for g, (nx, ny, nz), (qx, qy, qz) in zip(
+            geoms[idx, 0].tolist(), con.frame[idx, :3].tolist(), con.pos[idx].tolist()
+        ):
+            if g == gid:  # the normal points from geom 1 to geom 2: towards the steel
+                px, py, pz = nx * s, ny * s, nz * s
+            else:
+                px, py, pz = -nx * s, -ny * s, -nz * s
+            ax, ay, az = qx - cx, qy - cy, qz - cz
+            fx += px
+            fy += py
+            fz += pz
+            mx += ay * pz - az * py
+            my += az * px - ax * pz
+            mz += ax * py - ay * px
+        rot = data.xmat[body]  # the array's normal is its body's z axis, pointing away
+        xfrc[0] = f * -rot[2] - fx
+        xfrc[1] = f * -rot[5] - fy
+        xfrc[2] = f * -rot[8] - fz
+        xfrc[3] = -mx
+        xfrc[4] = -my
+        xfrc[5] = -mz

@@ -50,6 +50,13 @@ class BatchConfig:
     engine: str = "local"  # "local" or "ray"
     address: str | None = None  # Ray cluster address; None starts a local Ray
     out: str | None = None
+    backend: str = "sim"  # every trial's backend: "sim" (in-process) or "serial"
+    faults: tuple[str, ...] = ()  # faults injected inside the twin in every trial
+
+    @property
+    def options(self) -> dict:
+        """What every trial of the batch shares besides its seed (kept in `--out`'s meta)."""
+        return {"backend": self.backend, "faults": list(self.faults)}
 
 
 def trial_seed(seed: int, index: int) -> int:
@@ -103,12 +110,15 @@ def failure_reason(result: dict) -> str | None:
     return "unspecified"
 
 
-def run_trial(scenario: str, index: int, seed: int) -> dict:
+def run_trial(
+    scenario: str, index: int, seed: int, backend: str = "sim", faults: tuple[str, ...] = ()
+) -> dict:
     """Run one trial in this process; never raises for an error inside the scenario."""
     from ara_sim.scenarios import RunOptions, get
 
     try:
-        result = _plain(get(scenario).run(RunOptions(seed=seed)))
+        options = RunOptions(seed=seed, backend=backend, faults=tuple(faults))
+        result = _plain(get(scenario).run(options))
         result["success"] = bool(result.get("success"))
     except Exception as exc:  # a trial that raises is a failed trial
         result = {"success": False, "error": f"{type(exc).__name__}: {exc}"}
@@ -140,6 +150,7 @@ def summarize(config: BatchConfig, trials: list[dict], **extra) -> dict:
     return {
         "scenario": config.scenario,
         "seed": config.seed,
+        **config.options,
         "trials": n,
         "successes": successes,
         "success_rate": successes / n if n else 0.0,
@@ -219,9 +230,11 @@ def on_pool(
     workers: int,
     make_pool: Callable[[int], ProcessPoolExecutor] = local_pool,
     first_pool: ProcessPoolExecutor | None = None,
+    backend: str = "sim",
+    faults: tuple[str, ...] = (),
 ) -> Iterator[dict]:
     """Run trials (index, seed) on pools from `make_pool(size)` (the first may be given),
-    yielding each result as it finishes.
+    yielding each result as it finishes; every trial on `backend` with `faults` injected.
 
     A trial whose worker process dies breaks its pool. The unfinished trials are then rerun:
     those that may have been running (the first 2 * size + 1 in submission order) one at a
@@ -235,7 +248,9 @@ def on_pool(
         first_pool = None
         crashed = []
         try:
-            futures = {pool.submit(run_trial, scenario, i, s): (i, s) for i, s in items}
+            futures = {
+                pool.submit(run_trial, scenario, i, s, backend, faults): (i, s) for i, s in items
+            }
             pending = set(futures)
             while pending:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -260,20 +275,22 @@ def on_pool(
 _CHILDREN: list[ProcessPoolExecutor] = []  # this process's own one-worker pool, if any
 
 
-def run_trial_fresh(scenario: str, index: int, seed: int) -> dict:
+def run_trial_fresh(
+    scenario: str, index: int, seed: int, backend: str = "sim", faults: tuple[str, ...] = ()
+) -> dict:
     """`run_trial` in a fresh child process of this one, for engines that reuse their workers
     (Ray): the same isolation as the local pool, and a crash is exactly this trial's."""
     if not _CHILDREN:
         _CHILDREN.append(local_pool(1))
     try:
-        return _CHILDREN[0].submit(run_trial, scenario, index, seed).result()
+        return _CHILDREN[0].submit(run_trial, scenario, index, seed, backend, faults).result()
     except BrokenProcessPool:
         _CHILDREN.pop().shutdown(wait=False)
         return _died(scenario, index, seed)
 
 
 def _local(config: BatchConfig, todo: list[tuple[int, int]], workers: int) -> Iterator[dict]:
-    yield from on_pool(config.scenario, todo, workers)
+    yield from on_pool(config.scenario, todo, workers, backend=config.backend, faults=config.faults)
 
 
 def check_ray_address(address: str, timeout_s: float = 5.0) -> None:
@@ -304,7 +321,9 @@ def _ray(config: BatchConfig, todo: list[tuple[int, int]], workers: int) -> Iter
         )
     try:
         remote = ray.remote(num_cpus=1)(run_trial_fresh)
-        pending = [remote.remote(config.scenario, i, s) for i, s in todo]
+        pending = [
+            remote.remote(config.scenario, i, s, config.backend, config.faults) for i, s in todo
+        ]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
@@ -332,6 +351,12 @@ def run_batch(config: BatchConfig, progress: bool = False) -> tuple[dict, list[d
         raise ConfigError(f"--seed must be non-negative, got {config.seed}")
     if config.engine not in ENGINES:
         raise ConfigError(f"unknown engine {config.engine!r} (choose from {', '.join(ENGINES)})")
+    from ara_sim.backends import BACKENDS
+    from ara_sim.scenarios import RunOptions
+
+    if config.backend not in BACKENDS:
+        raise ConfigError(f"unknown backend {config.backend!r} (choose from {', '.join(BACKENDS)})")
+    RunOptions(faults=tuple(config.faults))  # an unknown fault: ConfigError before any work
     store = TrialStore(config.out, config) if config.out else None
     finished = {i: t for i, t in (store.finished if store else {}).items() if i < config.trials}
     todo = [(i, trial_seed(config.seed, i)) for i in range(config.trials) if i not in finished]

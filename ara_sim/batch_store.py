@@ -1,6 +1,6 @@
 """The `--out` directory of a batch: its meta, its finished trials and its summary.
 
-`batch.json` (scenario and seed) is written first and checked on every later run;
+`batch.json` (scenario, seed, backend and faults) is written first and checked on every later run;
 `trials.jsonl` gets one JSON line per finished trial, appended and synced as trials finish;
 `summary.json` is written whole at the end. On load a line cut short by an interruption (or a
 repeat of an index) is dropped and the file rewritten without it. A lock on `.lock` keeps a
@@ -18,13 +18,19 @@ from ara_sim import ConfigError, OutputError
 from ara_sim.outputs import atomic_path, write_text_atomic
 
 TRIALS_FILE, SUMMARY_FILE, META_FILE = "trials.jsonl", "summary.json", "batch.json"
+DEFAULT_OPTIONS = {"backend": "sim", "faults": []}
+
+
+def _describe(meta: dict) -> str:
+    text = f"{meta.get('scenario')!r} seed {meta.get('seed')} on {meta.get('backend')}"
+    return text + (f" with faults {', '.join(meta['faults'])}" if meta.get("faults") else "")
 
 
 class TrialStore:
     """The `--out` directory: meta, finished trials (appended), summary (written whole)."""
 
     def __init__(self, directory: str | os.PathLike, config):
-        """`config` has the batch's `scenario` and `seed` (a `batch.BatchConfig`)."""
+        """`config` has the batch's `scenario`, `seed` and `options` (a `batch.BatchConfig`)."""
         self.dir = Path(directory)
         if self.dir.exists() and not self.dir.is_dir():
             raise OutputError(f"--out {self.dir} exists and is not a directory")
@@ -39,17 +45,17 @@ class TrialStore:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             raise OutputError(f"another batch is writing --out {self.dir}") from None
-        meta = {"scenario": config.scenario, "seed": config.seed}
+        meta = {"scenario": config.scenario, "seed": config.seed, **config.options}
         meta_path = self.dir / META_FILE
         if meta_path.exists():
             try:
                 old = json.loads(meta_path.read_text())
             except (OSError, ValueError) as exc:
                 raise OutputError(f"{meta_path} is unreadable: {exc}") from exc
+            old = {**DEFAULT_OPTIONS, **old}  # written before batches had these options
             if {k: old.get(k) for k in meta} != meta:
                 raise ConfigError(
-                    f"--out {self.dir} holds a batch of {old.get('scenario')!r} seed "
-                    f"{old.get('seed')}, not {config.scenario!r} seed {config.seed}"
+                    f"--out {self.dir} holds a batch of {_describe(old)}, not {_describe(meta)}"
                 )
         else:
             write_text_atomic(meta_path, json.dumps(meta) + "\n")

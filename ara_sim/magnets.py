@@ -123,9 +123,10 @@ class MagnetArrays:
         s = f / idx.size
         cx, cy, cz = data.xipos[body].tolist()
         fx = fy = fz = mx = my = mz = 0.0  # the split's force and moment about the centre
-        for g, (nx, ny, nz), (qx, qy, qz) in zip(
-            geoms[idx, 0].tolist(), con.frame[idx, :3].tolist(), con.pos[idx].tolist()
-        ):
+        rows = zip(
+            geoms[idx, 0].tolist(), con.frame[idx, :3].tolist(), con.pos[idx].tolist(), strict=True
+        )
+        for g, (nx, ny, nz), (qx, qy, qz) in rows:
             if g == gid:  # the normal points from geom 1 to geom 2: towards the steel
                 px, py, pz = nx * s, ny * s, nz * s
             else:

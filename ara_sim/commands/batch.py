@@ -28,6 +28,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="ADDR",
         help="Ray cluster address HOST:PORT (default: start Ray on this machine)",
     )
+    p.add_argument(
+        "--backend",
+        choices=("sim", "serial"),
+        default="sim",
+        help="every trial on the in-process twin (sim, default) or the serial firmware twin",
+    )
+    p.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="inject a fault inside the twin in every trial (repeatable): depth-noise-x3, "
+        "missing-pixels-20, extrinsics-off, weak-magnet",
+    )
     p.add_argument("--out", metavar="DIR", help="write trials.jsonl and summary.json here")
     p.add_argument("--seed", type=int, default=0, help="batch seed S (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -49,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
         engine=args.engine,
         address=args.address,
         out=args.out,
+        backend=args.backend,
+        faults=tuple(args.fault),
     )
     progress = not args.json and sys.stderr.isatty()
     summary, _ = run_batch(config, progress=progress)

@@ -23,7 +23,7 @@ from ara_sim.batch import (
     wilson_interval,
 )
 from ara_sim.cli import main
-from ara_sim.scenarios import _REGISTRY, register
+from ara_sim.scenarios import _REGISTRY, Scenario, register
 
 ENV = {**os.environ, "PYTHONHASHSEED": "0"}
 ENV.pop("ARA_SIM_DEBUG", None)
@@ -202,6 +202,8 @@ def test_local_and_ray_batches_give_identical_trials(tmp_path):
         ("--trials", "2", "--engine", "ray", "--address", "127.0.0.1:1"),
         ("--trials", "2", "--engine", "ray", "--address", "nonsense"),
         ("--trials", "2", "--address", "127.0.0.1:6379"),
+        ("--trials", "2", "--backend", "usb"),
+        ("--trials", "2", "--fault", "no-such-fault"),
     ],
 )
 def test_bad_batch_input_is_one_line(capsys, args):
@@ -221,3 +223,39 @@ def test_unknown_scenario_and_bad_out_are_one_line(capsys, tmp_path):
     other.mkdir()
     (other / "batch.json").write_text(json.dumps({"scenario": "drive-wall", "seed": 5}))
     assert_one_line_error(capsys, "batch", "drive-wall", "--trials", "1", "--out", str(other))
+
+
+def test_out_of_one_backend_or_fault_set_refuses_another(capsys, tmp_path):
+    """A directory holds one batch: the same scenario and seed on another backend or with other
+    faults are other trials, never mixed in (and a directory from before these options was a
+    plain in-process batch)."""
+    out = tmp_path / "b"
+    TrialStore(out, BatchConfig("drive-wall", 1, backend="serial"))._lock.close()
+    meta = json.loads((out / "batch.json").read_text())
+    assert meta == {"scenario": "drive-wall", "seed": 0, "backend": "serial", "faults": []}
+    assert_one_line_error(capsys, "batch", "drive-wall", "--trials", "1", "--out", str(out))
+    TrialStore(out, BatchConfig("drive-wall", 1, backend="serial"))._lock.close()  # same: fine
+    faulty = ("batch", "drive-wall", "--trials", "1", "--backend", "serial", "--out", str(out))
+    assert_one_line_error(capsys, *faulty, "--fault", "weak-magnet")
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "batch.json").write_text(json.dumps({"scenario": "drive-wall", "seed": 0}))
+    TrialStore(old, BatchConfig("drive-wall", 1))._lock.close()
+    with pytest.raises(ConfigError, match="on sim"):
+        TrialStore(old, BatchConfig("drive-wall", 1, faults=("weak-magnet",)))
+
+
+def test_trials_run_with_the_batch_backend_and_faults(monkeypatch):
+    seen = []
+
+    def record(options):
+        seen.append((options.seed, options.backend, options.faults))
+        return {"success": True}
+
+    monkeypatch.setitem(_REGISTRY, "test-options", Scenario("test-options", "records", record))
+    trial = run_trial("test-options", 2, 11, backend="serial", faults=("weak-magnet",))
+    assert seen == [(11, "serial", ("weak-magnet",))]
+    assert trial["success"] and trial["index"] == 2
+    config = BatchConfig("test-options", 1, backend="serial", faults=("weak-magnet",))
+    summary = summarize(config, [trial])
+    assert summary["backend"] == "serial" and summary["faults"] == ["weak-magnet"]

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from ara_sim.backends import make_backend
+from ara_sim.batch import run_trial, trial_seed
 from ara_sim.scenarios import RunOptions, all_scenarios
 from ara_sim.serial_backend import SerialTwinBackend
 from ara_sim.sim_backend import SimConfig
@@ -49,17 +50,19 @@ def test_serial_gives_the_in_process_outcome(name):
     assert_same_outcome(sim, serial)
 
 
-# the 20-trial batch: ARA_EQUIV_TRIALS=20 (CI runs the first few, within its time budget)
+# the 20-trial batch: `ara-sim batch jump-random --trials 20 [--backend serial]`, trial by
+# trial (ARA_EQUIV_TRIALS=20; CI runs the first few, within its time budget)
 TRIALS = int(os.environ.get("ARA_EQUIV_TRIALS", "2"))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", range(TRIALS))
-def test_jump_random_trials_are_the_same_over_serial(seed):
+@pytest.mark.parametrize("index", range(TRIALS))
+def test_jump_random_batch_trials_are_the_same_over_serial(index):
     _registered("jump-random")
-    scenario = all_scenarios()["jump-random"]
-    sim = scenario.run(RunOptions(seed=seed, backend="sim"))
-    serial = scenario.run(RunOptions(seed=seed, backend="serial"))
+    seed = trial_seed(0, index)
+    sim = run_trial("jump-random", index, seed, backend="sim")
+    serial = run_trial("jump-random", index, seed, backend="serial")
+    assert "error" not in sim and "error" not in serial, (sim.get("error"), serial.get("error"))
     assert_same_outcome(sim, serial)
 
 

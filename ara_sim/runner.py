@@ -2,6 +2,9 @@
 
 `run_loop()` drives any controller with an `update(obs) -> Command` method and a `done` flag
 against any `Backend`, until the controller is done or `max_time_s` of robot time has passed.
+A controller with a `wants_depth` flag tells the backend before each read whether it will look
+at a depth frame (`Backend.want_depth`); the recorder logs the frames the controller received,
+so a recorded run is the same run as an unrecorded one.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ def run_loop(backend: Backend, controller, max_time_s: float, recorder=None) -> 
     t0 = obs.time_s
     ticks = 0
     timed_out = False
+    want_depth = getattr(backend, "want_depth", None)
     while not controller.done:
         if obs.time_s - t0 >= max_time_s:
             timed_out = True
@@ -37,5 +41,7 @@ def run_loop(backend: Backend, controller, max_time_s: float, recorder=None) -> 
             recorder.log_tick(obs, command)
             if obs.depth is not None:
                 recorder.log_frame(obs.depth)
+        if want_depth is not None:
+            want_depth(getattr(controller, "wants_depth", True))
         obs = backend.read()
     return LoopStats(ticks, obs.time_s - t0, time.perf_counter() - start_wall, timed_out)

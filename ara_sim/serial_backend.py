@@ -151,12 +151,16 @@ class SerialTwinBackend:
         self.sim.ticks += 1
         self.safety.check(command)
 
+    def want_depth(self, on: bool) -> None:
+        """As `SimBackend.want_depth`: the camera is the host's (USB), not on the wire."""
+        self.sim.want_depth(on)
+
     def _frame(self, time_s: float) -> DepthFrame | None:
         if time_s + 1e-9 < self._next_frame_s:
             return None
         cfg = self.config
         self._next_frame_s += 1.0 / (cfg.camera_rate_hz or cfg.sensor.rate_hz)
-        return self.sim.camera.render()
+        return self.sim.camera.render() if self.sim.depth_wanted else None
 
     # ------------------------------------------------------------------ truth and link figures
     def warnings(self) -> int:

@@ -3,8 +3,9 @@
 Lifecycle as ros2_control: `configure()` compiles the world and (if enabled) the camera,
 `activate()` arms it, then each `write(command)` applies the command and integrates the physics
 for one control period (a fixed number of physics steps); `read()` reports the sensors. A depth
-frame is rendered only on the first tick at or after it falls due (30 Hz). Every tick the
-`SafetyMonitor` checks the invariants on the twin's ground truth.
+frame is rendered only on the first tick at or after it falls due (30 Hz), and only while the
+controller wants frames (`want_depth`): a frame nobody looks at is not drawn, and draws no noise.
+Every tick the `SafetyMonitor` checks the invariants on the twin's ground truth.
 """
 
 from __future__ import annotations
@@ -72,6 +73,7 @@ class SimBackend:
         self.safety: SafetyMonitor | None = None
         self.active = False
         self._next_frame_s = 0.0
+        self.depth_wanted = True
         self._rng = np.random.default_rng([self.config.seed, 0xB4C])
         self.ticks = 0
 
@@ -119,6 +121,10 @@ class SimBackend:
             self.camera.close()
             self.camera = None
 
+    def want_depth(self, on: bool) -> None:
+        """Whether the controller uses depth frames (see `controllers.hardware.Backend`)."""
+        self.depth_wanted = bool(on)
+
     # ------------------------------------------------------------------ cycle
     def read(self) -> Observation:
         if self.twin is None:
@@ -148,7 +154,7 @@ class SimBackend:
             )
         depth = None
         if self.camera is not None and tw.time_s + 1e-9 >= self._next_frame_s:
-            depth = self.camera.render()
+            depth = self.camera.render() if self.depth_wanted else None
             self._next_frame_s += 1.0 / (self.config.camera_rate_hz or self.config.sensor.rate_hz)
         return Observation(
             time_s=tw.time_s,

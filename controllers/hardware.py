@@ -117,6 +117,10 @@ class Backend(Protocol):
 
     `write()` returns once the command has been in force for one control period: the twin
     integrates its physics over that period, a hardware backend waits for it.
+
+    Optional: `want_depth(on: bool)`, told before each `read()` whether the controller uses
+    depth frames (its `wants_depth`, default True). A backend may then skip the frames nobody
+    looks at (the twin does not render them); one without the method delivers every frame.
     """
 
     control_period_s: float

@@ -45,6 +45,11 @@ class JumpMission:
     def done(self) -> bool:
         return self.refusal is not None or (self.jump is not None and self.jump.done)
 
+    @property
+    def wants_depth(self) -> bool:
+        """Frames are looked at until the jump is planned; the jump itself runs blind."""
+        return self.jump is None and self.refusal is None
+
     def update(self, obs: Observation) -> Command:
         if self._t0 is None:
             self._t0 = obs.time_s

@@ -132,5 +132,9 @@ class Guarded:
     def done(self) -> bool:
         return self.controller.done
 
+    @property
+    def wants_depth(self) -> bool:
+        return getattr(self.controller, "wants_depth", True)
+
     def update(self, obs: Observation) -> Command:
         return self.guard.filter(obs, self.controller.update(obs))

@@ -68,6 +68,10 @@ class _MagnetWatch:
     def done(self) -> bool:
         return self.controller.done
 
+    @property
+    def wants_depth(self) -> bool:
+        return getattr(self.controller, "wants_depth", True)
+
     def update(self, obs):
         command = self.controller.update(obs)
         self.changed |= any(m is not MagnetMode.UNTOUCHED for m in command.magnet_modes)

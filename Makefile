@@ -6,14 +6,16 @@ STAMP  := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= $(MUJOCO_GL)
 
-# Debian libraries that headless MuJoCo rendering needs (EGL through Mesa, OSMesa as fallback).
-DEB_PKGS := libegl1 libgl1 libgles2 libegl-mesa0 libgl1-mesa-dri libosmesa6
+# Debian libraries that headless MuJoCo rendering needs (EGL through Mesa, OSMesa as fallback),
+# and the AVR toolchain with the Arduino core that builds the firmware for the board.
+DEB_PKGS := libegl1 libgl1 libgles2 libegl-mesa0 libgl1-mesa-dri libosmesa6 \
+            gcc-avr avr-libc arduino-core-avr
 
-.PHONY: setup run test bench lint clean
+.PHONY: setup run test bench lint firmware clean
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml Makefile
 	@missing=""; for p in $(DEB_PKGS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing Debian packages:$$missing"; \
@@ -37,9 +39,13 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/ara-sim bench all --json
 
+# the sketch for the Arduino Mega 2560: firmware/build/ara_firmware.hex (flash with avrdude)
+firmware: $(STAMP)
+	$(BIN)/python firmware/build.py --out firmware/build
+
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
 clean:
-	rm -rf $(VENV) out .pytest_cache .ruff_cache
+	rm -rf $(VENV) out .pytest_cache .ruff_cache firmware/build

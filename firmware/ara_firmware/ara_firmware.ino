@@ -2,53 +2,105 @@
 //
 // Per foot: two wheel DC motors on an L298N with quadrature encoders, one lead-screw lift for
 // the magnet array on an L298N channel with its own encoder, a VL6180X range sensor under the
-// array (scalar Kalman filter) and an MPU-6050 IMU. A 1 ms loop runs the gap PID (kp 40 % per
-// mm, ki 10 % per mm s: error in mm, output in % of the lift motor's duty), the wheel PI loops
-// and the watchdog; TELEMETRY goes out every 20 ms. The frame codec and the watchdog are
-// src/link (plain C++, unit-tested on the host). Libraries: Adafruit_VL6180X, Wire.
-#include <Adafruit_VL6180X.h>
+// array (scalar Kalman filter), a force sensor in the array's face and an MPU-6050 IMU.
+//
+// A 1 ms loop runs the gap PID (kp 40 % per mm, ki 10 % per mm s: error in mm, output in % of
+// the lift motor's duty), the wheel PI loops and the watchdog; TELEMETRY goes out every 20 ms.
+// The I2C bus does one short exchange per tick, in turn: range front, range rear, IMU front,
+// IMU rear (each sensor every 4 ms; the range sensors sample every 10 ms in continuous mode).
+//
+// Safety:
+// - link watchdog (src/link): 40 ms without a valid host frame brakes the wheels; the arrays keep
+//   their mode (link loss never releases a foot);
+// - a hung I2C bus times out after 2 ms (Wire's timeout) instead of freezing the loop;
+// - the AVR's hardware watchdog resets the board if the loop stalls for 60 ms. After a reset the
+//   motor pins are inputs (the L298N enables need pull-downs: the motors stop) and the lead screws
+//   are self-locking: each array stays where it was;
+// - a lift is not driven until it has been referenced: at start-up the robot stands on steel and
+//   the array's height is taken from its range sensor (the lift encoders are incremental).
+//
+// The frame codec and watchdog (src/link), the quadrature decoder and the attitude filter
+// (src/control) are plain C++, unit-tested on the host; the drivers (src/sensors) use Wire.
+// Build: `make firmware` (avr-g++ with the Debian Arduino core) or the Arduino IDE.
 #include <Wire.h>
+#include <avr/interrupt.h>
+#include <avr/wdt.h>
 
+#include "src/control/attitude.h"
+#include "src/control/quadrature.h"
 #include "src/link/ara_link.h"
+#include "src/sensors/mpu6050.h"
+#include "src/sensors/vl6180x.h"
 
 namespace {
 
 const uint32_t kBaud = 1000000;
 const uint32_t kWatchdogMs = 40;  // two missed COMMANDs
 const uint32_t kTelemetryMs = 20;
-const float kDt = 0.001f;                // control loop period [s]
-const float kGapKp = 40.0f, kGapKi = 10.0f;  // % duty per mm, % duty per mm s
-const float kLiftSpeedMax = 0.02f;       // [m/s]
+const uint32_t kLoopUs = 1000;
+const float kDt = 0.001f;                                  // control loop period [s]
+const float kGapKp = 40.0f, kGapKi = 10.0f;                // % duty per mm, % duty per mm s
+const float kLiftSpeedMax = 0.02f;                         // [m/s]
 const float kLiftHeight[3] = {-0.0005f, 0.001f, 0.012f};  // touched, untouched, released [m]
-const float kGapTarget = 0.001f;         // untouched: 1 mm above the steel [m]
-const float kWheelKp = 0.5f, kWheelKi = 30.0f, kWheelSlew = 40.0f;  // PI, set-point slew [rad/s^2]
-const float kWheelRadPerCount = 2.0f * 3.14159265f / 1920.0f;
-const float kLiftMPerCount = 0.002f / 1920.0f;  // 2 mm lead
-const float kKalmanQ = 1e-9f, kKalmanR = 2.5e-7f;  // [m^2]
+const float kGapTarget = 0.001f;                           // untouched: 1 mm above the steel
+const float kGapLoopMax = 0.01f;       // the gap loop runs below this gap [m]
+const float kWheelKp = 0.5f, kWheelKi = 30.0f, kWheelSlew = 40.0f;  // PI; slew [rad/s^2]
+const float kWheelVolts = 12.0f;       // supply: the PI's output in V over this is the duty
+const float kWheelRadPerCount = 2.0f * 3.14159265f / 1920.0f;  // x4 quadrature counts
+const float kLiftMPerCount = 0.002f / 1920.0f;                 // 2 mm lead
+const float kKalmanQ = 1e-9f, kKalmanR = 2.5e-7f;              // [m^2]
+const float kRangeInsetM = 0.0005f;    // the range sensor sits 0.5 mm inside the array's face
+const uint32_t kRangeStaleMs = 50;     // no valid sample for this long: no gap reading
+const uint8_t kReferenceSamples = 20;  // valid range samples before a lift is referenced
+const float kForceNPerCount = 2.5f;    // force sensor calibration (per robot) [N per ADC count]
+const uint32_t kImuRateUs = 4000;      // each IMU is read every 4th tick
 
-// pins: L298N (IN1, IN2, EN) per wheel, per lift; encoder A/B per motor
+// pins: L298N (IN1, IN2, EN/PWM) per wheel (FL, FR, RL, RR) and per lift (front, rear)
 const uint8_t kWheelPins[4][3] = {{22, 23, 2}, {24, 25, 3}, {26, 27, 5}, {28, 29, 6}};
 const uint8_t kLiftPins[2][3] = {{30, 31, 7}, {32, 33, 8}};
-const uint8_t kRangeShutdown[2] = {40, 41};  // XSHUT, to give the two VL6180X their addresses
+// encoders on pin-change interrupts (pins 20/21 are I2C): wheel i on A(8+2i) = A, A(9+2i) = B,
+// port K bits 2i, 2i+1; lift k on pins 53-2k (A) and 52-2k (B), port B bits 2k, 2k+1
+const uint8_t kWheelEncoderPins[8] = {A8, A9, A10, A11, A12, A13, A14, A15};
+const uint8_t kLiftEncoderPins[4] = {53, 52, 51, 50};
+const uint8_t kRangeShutdown[2] = {40, 41};  // XSHUT: bring the VL6180X up one at a time
+const uint8_t kRangeAddress[2] = {0x30, 0x31};
+const uint8_t kImuAddress[2] = {0x68, 0x69};  // AD0 low on the front foot, high on the rear
+const uint8_t kForcePins[2] = {A0, A1};
 
-volatile int32_t wheel_count[4];
-volatile int32_t lift_count[2];
+ara::Quadrature wheel_enc[4], lift_enc[2];  // written by the ISRs: read with interrupts off
 
 ara::BodyLength kHostTypes[] = {{ara::kCommand, ara::kCommandBody},
                                 {ara::kHeartbeat, ara::kHeartbeatBody}};
 ara::FrameDecoder decoder(kHostTypes, 2);
 ara::Watchdog watchdog(kWatchdogMs);
 ara::Frame rx;
-Adafruit_VL6180X range[2];
+
+ara::Vl6180x range[2];
+ara::Mpu6050 imu[2];
+ara::Attitude attitude[2];
+bool range_ok[2], imu_ok[2], imu_aligned[2];
+float gyro[2][3], accel[2][3];
 
 float wheel_target[4], wheel_setpoint[4], wheel_integral[4], wheel_speed[4], wheel_angle[4];
 int32_t wheel_prev[4];
 uint8_t mode[2] = {ara::kUntouched, ara::kUntouched};
 float gap_est[2] = {kGapTarget, kGapTarget}, gap_var[2] = {1e-6f, 1e-6f}, gap_int[2];
-bool gap_valid[2];
-float lift_goal[2];
+uint32_t gap_valid_ms[2];
+bool gap_seen[2];
+uint8_t gap_samples[2];
+bool lift_referenced[2];
+float lift_offset[2];  // lift height = count * kLiftMPerCount + offset [m]
+int16_t force_tare[2];
+float force_n[2];
 uint8_t ack_seq, tx_seq, faults;
-uint32_t last_loop_us, last_telemetry_ms;
+uint32_t last_loop_us, last_telemetry_ms, tick;
+
+int32_t read_count(const ara::Quadrature& q) {
+  noInterrupts();
+  int32_t c = q.count;
+  interrupts();
+  return c;
+}
 
 void drive(const uint8_t* pins, float duty) {  // duty in [-1, 1]
   duty = constrain(duty, -1.0f, 1.0f);
@@ -57,10 +109,16 @@ void drive(const uint8_t* pins, float duty) {  // duty in [-1, 1]
   analogWrite(pins[2], (int)(fabs(duty) * 255.0f));
 }
 
-void brake(const uint8_t* pins) {
+void brake(const uint8_t* pins) {  // both low sides on: the motor is shorted
   digitalWrite(pins[0], HIGH);
   digitalWrite(pins[1], HIGH);
   analogWrite(pins[2], 255);
+}
+
+void coast(const uint8_t* pins) {
+  analogWrite(pins[2], 0);
+  digitalWrite(pins[0], LOW);
+  digitalWrite(pins[1], LOW);
 }
 
 void on_frame(const ara::Frame& f) {
@@ -68,31 +126,65 @@ void on_frame(const ara::Frame& f) {
   ack_seq = f.seq;
   if (f.type != ara::kCommand) return;
   ara::Command c;
-  if (!ara::parse_command(f.body, f.body_len, &c)) { faults |= ara::kFaultBadFrame; return; }
+  if (!ara::parse_command(f.body, f.body_len, &c)) {
+    faults |= ara::kFaultBadFrame;
+    return;
+  }
   for (int i = 0; i < 4; ++i) wheel_target[i] = c.wheel_speed[i];
   mode[0] = c.mode[0];
   mode[1] = c.mode[1];
 }
 
-void read_range(int k) {  // VL6180X + scalar Kalman filter (random-walk model)
-  uint8_t mm = range[k].readRange();
-  gap_valid[k] = range[k].readRangeStatus() == VL6180X_ERROR_NONE;
-  gap_var[k] += kKalmanQ;
-  if (!gap_valid[k]) return;
+bool gap_valid(int k) { return gap_seen[k] && millis() - gap_valid_ms[k] < kRangeStaleMs; }
+
+void poll_range(int k) {  // Kalman update on a new valid sample (random-walk model)
+  uint8_t mm, status;
+  if (!range_ok[k] || !range[k].poll(&mm, &status) || status != 0) return;
+  float z = mm * 0.001f - kRangeInsetM;
   float gain = gap_var[k] / (gap_var[k] + kKalmanR);
-  gap_est[k] += gain * (mm * 0.001f - gap_est[k]);
+  gap_est[k] += gain * (z - gap_est[k]);
   gap_var[k] *= 1.0f - gain;
+  gap_valid_ms[k] = millis();
+  gap_seen[k] = true;
+  if (!lift_referenced[k] && ++gap_samples[k] >= kReferenceSamples) {
+    // the array's height above the steel is its gap: that fixes the encoder's zero
+    lift_offset[k] = gap_est[k] - read_count(lift_enc[k]) * kLiftMPerCount;
+    lift_referenced[k] = true;
+  }
+}
+
+void poll_imu(int k) {
+  if (!imu_ok[k] || !imu[k].read(gyro[k], accel[k])) return;
+  if (!imu_aligned[k]) {  // the first resting sample sets roll and pitch outright
+    imu_aligned[k] = attitude[k].align(accel[k]);
+    return;
+  }
+  attitude[k].update(gyro[k], accel[k], kImuRateUs * 1e-6f);
+}
+
+void read_force(int k) {
+  int16_t counts = (int16_t)analogRead(kForcePins[k]) - force_tare[k];
+  force_n[k] = counts > 0 ? counts * kForceNPerCount : 0.0f;
 }
 
 void lift_loop(int k) {
-  float z = lift_count[k] * kLiftMPerCount;
+  if (!lift_referenced[k]) {  // height unknown: do not move the array (the lead screw holds it)
+    coast(kLiftPins[k]);
+    return;
+  }
+  float z = read_count(lift_enc[k]) * kLiftMPerCount + lift_offset[k];
   float nominal = kLiftHeight[mode[k]];
   float v;
-  if (mode[k] == ara::kUntouched && gap_valid[k] && fabs(z - nominal) < 0.003f) {
+  bool gap_loop = mode[k] == ara::kUntouched && gap_valid(k) && gap_est[k] < kGapLoopMax &&
+                  fabs(z - nominal) < 0.003f;
+  if (gap_loop) {
     float e_mm = (kGapTarget - gap_est[k]) * 1000.0f;
     gap_int[k] += e_mm * kDt;
     float duty = kGapKp * e_mm + kGapKi * gap_int[k];  // [%]
-    if (fabs(duty) > 100.0f) { gap_int[k] -= e_mm * kDt; duty = copysign(100.0f, duty); }
+    if (fabs(duty) > 100.0f) {  // saturated: no wind-up
+      gap_int[k] -= e_mm * kDt;
+      duty = copysign(100.0f, duty);
+    }
     v = duty / 100.0f * kLiftSpeedMax;
   } else {
     gap_int[k] = 0.0f;
@@ -103,9 +195,7 @@ void lift_loop(int k) {
 
 void wheel_loop(bool stopped) {
   for (int i = 0; i < 4; ++i) {
-    noInterrupts();
-    int32_t count = wheel_count[i];
-    interrupts();
+    int32_t count = read_count(wheel_enc[i]);
     wheel_angle[i] = count * kWheelRadPerCount;
     wheel_speed[i] = (count - wheel_prev[i]) * kWheelRadPerCount / kDt;
     wheel_prev[i] = count;
@@ -114,11 +204,12 @@ void wheel_loop(bool stopped) {
       wheel_setpoint[i] = wheel_integral[i] = 0.0f;
       continue;
     }
-    float step = constrain(wheel_target[i] - wheel_setpoint[i], -kWheelSlew * kDt, kWheelSlew * kDt);
+    float step =
+        constrain(wheel_target[i] - wheel_setpoint[i], -kWheelSlew * kDt, kWheelSlew * kDt);
     wheel_setpoint[i] += step;
     float e = wheel_setpoint[i] - wheel_speed[i];
     wheel_integral[i] += e * kDt;
-    drive(kWheelPins[i], (kWheelKp * e + kWheelKi * wheel_integral[i]) / 12.0f);
+    drive(kWheelPins[i], (kWheelKp * e + kWheelKi * wheel_integral[i]) / kWheelVolts);
   }
 }
 
@@ -126,14 +217,27 @@ void send_telemetry() {
   ara::Telemetry t = {};
   t.time_us = micros();
   t.ack_seq = ack_seq;
-  for (int i = 0; i < 4; ++i) { t.wheel_angle[i] = wheel_angle[i]; t.wheel_speed[i] = wheel_speed[i]; }
+  for (int i = 0; i < 4; ++i) {
+    t.wheel_angle[i] = wheel_angle[i];
+    t.wheel_speed[i] = wheel_speed[i];
+  }
   for (int k = 0; k < 2; ++k) {
-    t.gap[k] = gap_valid[k] ? gap_est[k] : NAN;
+    t.gap[k] = gap_valid(k) ? gap_est[k] : NAN;
+    t.force[k] = force_n[k];
     t.mode[k] = mode[k];
-    t.quat[4 * k] = 1.0f;  // IMU fusion runs on the host from gyro and accel
+    for (int j = 0; j < 4; ++j) t.quat[4 * k + j] = attitude[k].q[j];
+    for (int j = 0; j < 3; ++j) {
+      t.gyro[3 * k + j] = gyro[k][j];
+      t.accel[3 * k + j] = accel[k][j];
+    }
   }
   t.faults = faults | (watchdog.expired(millis()) ? ara::kFaultWatchdog : 0);
-  for (int k = 0; k < 2; ++k) if (!gap_valid[k]) t.faults |= ara::kFaultGapSensor;
+  for (int k = 0; k < 2; ++k)
+    if (!gap_valid(k)) t.faults |= ara::kFaultGapSensor;
+  if (Wire.getWireTimeoutFlag()) {  // the bus hung and was reset: this period's readings suspect
+    Wire.clearWireTimeoutFlag();
+    t.faults |= ara::kFaultGapSensor;
+  }
   faults = 0;
   uint8_t body[ara::kTelemetryBody];
   uint8_t frame[ara::kMaxEncoded + 1];
@@ -141,44 +245,85 @@ void send_telemetry() {
   Serial.write(frame, ara::encode_frame(ara::kTelemetry, tx_seq++, body, n, frame));
 }
 
-void isr_wheel0() { wheel_count[0] += digitalRead(34) ? 1 : -1; }
-void isr_wheel1() { wheel_count[1] += digitalRead(35) ? 1 : -1; }
-void isr_wheel2() { wheel_count[2] += digitalRead(36) ? 1 : -1; }
-void isr_wheel3() { wheel_count[3] += digitalRead(37) ? 1 : -1; }
-
 }  // namespace
 
+ISR(PCINT2_vect) {  // port K: the wheel encoders
+  uint8_t pins = PINK;
+  for (uint8_t i = 0; i < 4; ++i) wheel_enc[i].update(pins >> (2 * i));
+}
+
+ISR(PCINT0_vect) {  // port B bits 0-3: the lift encoders
+  uint8_t pins = PINB;
+  for (uint8_t k = 0; k < 2; ++k) lift_enc[k].update(pins >> (2 * k));
+}
+
 void setup() {
+  MCUSR = 0;
+  wdt_disable();
   Serial.begin(kBaud);
-  for (auto& p : kWheelPins) for (uint8_t pin : p) pinMode(pin, OUTPUT);
-  for (auto& p : kLiftPins) for (uint8_t pin : p) pinMode(pin, OUTPUT);
-  attachInterrupt(digitalPinToInterrupt(18), isr_wheel0, RISING);
-  attachInterrupt(digitalPinToInterrupt(19), isr_wheel1, RISING);
-  attachInterrupt(digitalPinToInterrupt(20), isr_wheel2, RISING);
-  attachInterrupt(digitalPinToInterrupt(21), isr_wheel3, RISING);
+  for (auto& p : kWheelPins) {
+    for (uint8_t pin : p) pinMode(pin, OUTPUT);
+    brake(p);  // the watchdog starts tripped: no wheel turns before the first COMMAND
+  }
+  for (auto& p : kLiftPins) {
+    for (uint8_t pin : p) pinMode(pin, OUTPUT);
+    coast(p);
+  }
+  for (uint8_t pin : kWheelEncoderPins) pinMode(pin, INPUT_PULLUP);
+  for (uint8_t pin : kLiftEncoderPins) pinMode(pin, INPUT_PULLUP);
+  for (uint8_t i = 0; i < 4; ++i) wheel_enc[i].reset(PINK >> (2 * i));
+  for (uint8_t k = 0; k < 2; ++k) lift_enc[k].reset(PINB >> (2 * k));
+  PCMSK2 = 0xFF;  // PCINT16-23
+  PCMSK0 = 0x0F;  // PCINT0-3
+  PCIFR = (1 << PCIF2) | (1 << PCIF0);
+  PCICR |= (1 << PCIE2) | (1 << PCIE0);
+
   Wire.begin();
-  for (int k = 0; k < 2; ++k) pinMode(kRangeShutdown[k], OUTPUT);
-  for (int k = 0; k < 2; ++k) {  // bring the sensors up one at a time: give each an address
+  Wire.setClock(400000);
+  Wire.setWireTimeout(2000, true);  // [us]; reset the bus on a timeout
+  for (int k = 0; k < 2; ++k) {
+    pinMode(kRangeShutdown[k], OUTPUT);
+    digitalWrite(kRangeShutdown[k], LOW);
+  }
+  delay(2);
+  for (int k = 0; k < 2; ++k) {  // one at a time out of reset, each moved to its own address
     digitalWrite(kRangeShutdown[k], HIGH);
     delay(2);
-    range[k].begin();
-    range[k].setAddress(0x30 + k);
+    range_ok[k] = range[k].begin(kRangeAddress[k]);
+    imu_ok[k] = imu[k].begin(kImuAddress[k]);
   }
+  for (int k = 0; k < 2; ++k) {  // the arrays hover at power-up: nothing presses on the sensors
+    int32_t sum = 0;
+    for (int i = 0; i < 16; ++i) sum += analogRead(kForcePins[k]);
+    force_tare[k] = (int16_t)(sum / 16);
+  }
+  wdt_enable(WDTO_60MS);
   last_loop_us = micros();
+  last_telemetry_ms = millis();
 }
 
 void loop() {
+  wdt_reset();
   while (Serial.available() > 0) {
     if (decoder.push((uint8_t)Serial.read(), &rx)) on_frame(rx);
   }
   uint32_t now_us = micros();
-  if ((uint32_t)(now_us - last_loop_us) < 1000) return;
-  last_loop_us += 1000;
+  if ((uint32_t)(now_us - last_loop_us) < kLoopUs) return;
+  // one tick per ms; after a stall (a long telemetry write) skip ahead rather than burst
+  last_loop_us = (uint32_t)(now_us - last_loop_us) > 5 * kLoopUs ? now_us : last_loop_us + kLoopUs;
+  ++tick;
   bool stopped = watchdog.expired(millis());  // link lost: wheels braked, arrays keep their mode
-  for (int k = 0; k < 2; ++k) {
-    read_range(k);
-    lift_loop(k);
+  for (int k = 0; k < 2; ++k) {  // the gap estimate's prediction step, every tick
+    gap_var[k] += kKalmanQ;
   }
+  switch (tick & 3) {  // one I2C exchange per tick
+    case 0: poll_range(0); break;
+    case 1: poll_range(1); break;
+    case 2: poll_imu(0); break;
+    default: poll_imu(1); break;
+  }
+  read_force(tick & 1);
+  for (int k = 0; k < 2; ++k) lift_loop(k);
   wheel_loop(stopped);
   if (millis() - last_telemetry_ms >= kTelemetryMs) {
     last_telemetry_ms += kTelemetryMs;

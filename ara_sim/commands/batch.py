@@ -7,6 +7,8 @@ import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from ara_sim.commands.run import add_backend_and_faults
+
     p = sub.add_parser(
         "batch",
         help="run N seeded trials of a scenario (local pool or Ray)",
@@ -28,20 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="ADDR",
         help="Ray cluster address HOST:PORT (default: start Ray on this machine)",
     )
-    p.add_argument(
-        "--backend",
-        choices=("sim", "serial"),
-        default="sim",
-        help="every trial on the in-process twin (sim, default) or the serial firmware twin",
-    )
-    p.add_argument(
-        "--fault",
-        action="append",
-        default=[],
-        metavar="NAME",
-        help="inject a fault inside the twin in every trial (repeatable): depth-noise-x3, "
-        "missing-pixels-20, extrinsics-off, weak-magnet",
-    )
+    add_backend_and_faults(p, " in every trial")
     p.add_argument("--out", metavar="DIR", help="write trials.jsonl and summary.json here")
     p.add_argument("--seed", type=int, default=0, help="batch seed S (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")

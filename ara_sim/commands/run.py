@@ -16,22 +16,28 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario", metavar="SCENARIO", help="scenario name (see 'ara-sim scenarios')")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--record", metavar="F.rrd", help="write a rerun recording to this file")
+    add_backend_and_faults(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=run)
+
+
+def add_backend_and_faults(p: argparse.ArgumentParser, scope: str = "") -> None:
+    """`--backend` and `--fault`, shared by `run` and `batch` (`scope`: " in every trial")."""
+    from ara_sim.scenarios import FAULTS  # light: the scenarios load only when one runs
+
     p.add_argument(
         "--backend",
-        choices=("sim", "serial"),
+        choices=("sim", "serial"),  # ara_sim.backends.BACKENDS, without loading MuJoCo here
         default="sim",
-        help="in-process twin (sim) or the serial firmware twin",
+        help=f"the in-process twin (sim, default) or the serial firmware twin{scope}",
     )
     p.add_argument(
         "--fault",
         action="append",
         default=[],
         metavar="NAME",
-        help="inject a fault inside the twin (repeatable): depth-noise-x3, "
-        "missing-pixels-20, extrinsics-off, weak-magnet",
+        help=f"inject a fault inside the twin{scope} (repeatable): {', '.join(FAULTS)}",
     )
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

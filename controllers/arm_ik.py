@@ -10,6 +10,7 @@ convergence offline: the feasibility test done before any magnet changes.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import mink
@@ -85,6 +86,7 @@ class ArmIK:
         ]
         self._offline_limits = [position_limit]
         self.failures = 0  # ticks on which the QP had no solution (the arm held still)
+        self.tick_ms: list[float] = []  # wall time of each control-tick step (reach() excluded)
 
     def step(
         self, q: np.ndarray, base: Foot, target: np.ndarray, dt: float, limits: list | None = None
@@ -93,6 +95,14 @@ class ArmIK:
 
         `target` is the swing foot's desired pose in the base foot frame, (4, 4).
         """
+        start = time.perf_counter()
+        try:
+            return self._step(q, base, target, dt, limits)
+        finally:
+            if limits is None:  # a control tick's step, not one of reach()'s iterations
+                self.tick_ms.append((time.perf_counter() - start) * 1000.0)
+
+    def _step(self, q, base, target, dt, limits) -> np.ndarray:
         q = np.clip(np.asarray(q, float), self.kin.range[:, 0], self.kin.range[:, 1])
         self.configuration.update(q)
         task = self.tasks[base]

@@ -37,7 +37,8 @@ class JumpMission:
         self.plan: JumpPlan | None = None
         self.refusal: Refusal | None = None
         self.jump: InchwormJump | None = None
-        self.plan_wall_s = 0.0
+        self.plan_wall_s = 0.0  # perception and planning of the first valid frame
+        self.perception_wall_s = 0.0  # of which: the surfaces from the cloud
         self.frames_rejected = 0
         self._t0: float | None = None
 
@@ -76,7 +77,9 @@ class JumpMission:
         if len(points) < 100:
             self.refusal = Refusal("the depth frame holds almost no points")
             return
+        start = time.perf_counter()
         surfaces = surfaces_from_cloud(points, t, seed=self.seed, intrinsics=frame.intrinsics)
+        self.perception_wall_s = time.perf_counter() - start
         base, others = split_base(surfaces)
         target = choose_target(others)
         if target is None:

@@ -78,6 +78,19 @@ class _MagnetWatch:
         return command
 
 
+def _timings(mission: JumpMission) -> dict:
+    """Per-trial figures for `ara-sim report`: perception and planning of the first frame, IK
+    per control tick, the jump's duration in robot time (first to last phase change)."""
+    ik = sorted(mission.ik.tick_ms)
+    events = mission.jump.events if mission.jump is not None else []
+    return {
+        "perception_ms": mission.perception_wall_s * 1000.0,
+        "planning_ms": (mission.plan_wall_s - mission.perception_wall_s) * 1000.0,
+        "ik_median_ms": ik[len(ik) // 2] if ik else None,
+        "jump_duration_s": events[-1][0] - events[0][0] if len(events) > 1 else None,
+    }
+
+
 def run_jump(
     fixture: str,
     options: RunOptions,
@@ -149,6 +162,7 @@ def run_jump(
         "coverage": None,
         "route_length_m": None,
         "plan_wall_s": mission.plan_wall_s,
+        **_timings(mission),
         "mujoco_warnings": warnings,
         "sim_time_s": stats.sim_time_s,
         "wall_time_s": time.perf_counter() - start,

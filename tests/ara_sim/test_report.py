@@ -114,3 +114,18 @@ def test_report_dir_without_results_is_one_line(tmp_path, capsys):
         assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     with pytest.raises(ConfigError, match="no batch results"):
         build_report(tmp_path / "empty", tmp_path / "o4")
+
+
+@pytest.mark.slow
+def test_a_real_jump_trial_feeds_the_timing_sections(tmp_path):
+    trial = run_trial("jump-perpendicular", 0, 3)
+    assert trial["success"], trial
+    assert 0.0 < trial["jump_duration_s"] <= trial["sim_time_s"]
+    assert trial["perception_ms"] > 0.0 and trial["planning_ms"] > 0.0
+    assert 0.0 < trial["ik_median_ms"] < 1000.0 * trial["wall_time_s"]
+    _write_trials(tmp_path / "runs", [trial])
+    path, plots = build_report(tmp_path / "runs", tmp_path / "out")
+    md = path.read_text()
+    assert f"| jump-perpendicular | 1 | {trial['jump_duration_s']:.3g} |" in md
+    assert "| jump-perpendicular perception | 1 |" in md and "| jump-perpendicular IK | 1 |" in md
+    assert {"jump_durations.png", "timings.png"} <= set(plots)

@@ -39,6 +39,19 @@ from planners.surfaces import FOOT_LENGTH_M
 
 T, U, R = MagnetMode.TOUCHED, MagnetMode.UNTOUCHED, MagnetMode.RELEASED
 
+_GEO = RobotGeometry()
+_FOOT_HALF = np.array([_GEO.foot_length_m, _GEO.foot_width_m, _GEO.foot_height_m]) / 2
+_FOOT_CENTRE = np.array([0.0, 0.0, _FOOT_HALF[2]])  # the housing's centre in the foot frame
+# the housing's corners, edge midpoints and face centres (homogeneous, foot frame): a path
+# check samples these against the planes and the other foot
+_FOOT_POINTS = np.array(
+    [
+        [*(_FOOT_CENTRE + _FOOT_HALF * np.array(c)), 1.0]
+        for c in np.stack(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1]), -1).reshape(-1, 3)
+        if np.any(c)
+    ]
+)
+
 
 @dataclass(frozen=True)
 class JumpConfig:
@@ -70,6 +83,13 @@ class JumpConfig:
     peel_fraction: float = 0.55  # base force below this share of its force at clamping: stop
     peel_gap_m: float = 0.0015
     peel_ticks: int = 2  # consecutive ticks: a real peel builds up, a transient does not
+    # a segment's reference pose advances only while the IK follows it this closely: where the
+    # arm's joints saturate at 0.5 rad/s (near a singular or folded pose) the foot keeps to
+    # the straight line and its orientation instead of cutting the corner
+    track_lag_m: float = 0.003
+    track_lag_rad: float = 0.017
+    transfer_speed_rad_s: float = 0.4  # joint-space transfer: the fastest joint's speed
+    path_margin_m: float = 0.005  # a transfer's foot stays this far off the planes it passes
 
 
 class Phase(enum.Enum):
@@ -108,6 +128,18 @@ def _interp(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
     return out
 
 
+def _onto_plane(pose: np.ndarray, plane_pose: np.ndarray) -> np.ndarray:
+    """`pose` (4, 4) laid flat on the plane through `plane_pose` (its z axis the normal): the
+    position projected onto the plane, z along the normal, the heading kept in the plane."""
+    n, o = plane_pose[:3, 2], plane_pose[:3, 3]
+    out = np.eye(4)
+    x = pose[:3, 0] - (pose[:3, 0] @ n) * n
+    x /= np.linalg.norm(x)
+    out[:3, :3] = np.column_stack([x, np.cross(n, x), n])
+    out[:3, 3] = pose[:3, 3] - ((pose[:3, 3] - o) @ n) * n
+    return out
+
+
 def _offset(pose: np.ndarray, along_z: float) -> np.ndarray:
     out = pose.copy()
     out[:3, 3] = pose[:3, 3] + along_z * pose[:3, 2]
@@ -131,6 +163,7 @@ class InchwormJump:
         self.kin: ArmKinematics = self.ik.kin
         self.cfg = config or JumpConfig()
         self.geo = geometry or RobotGeometry()
+        self.ik_home = home_arm()
         self.phase = Phase.DRIVE if plan.drive_m > 1e-3 else Phase.CLAMP
         self.modes = [U, U]
         self.step_index = 0
@@ -145,6 +178,8 @@ class InchwormJump:
         self.pose = {Foot.FRONT: np.eye(4), Foot.REAR: np.eye(4)}
         self.pose[Foot.REAR][0, 3] = -self.geo.foot_spacing_m
         self._segment: tuple[np.ndarray, np.ndarray, float] | None = None
+        self._progress = 0.0  # along the current segment, 0..1
+        self._joint_path: list[np.ndarray] = []  # joint waypoints of a joint-space transfer
         self._weak_ticks = 0
         self._clamp_force = 0.0
         self._lift_off: np.ndarray | None = None
@@ -208,15 +243,26 @@ class InchwormJump:
         dp, dr = pose_error(start, goal_base)
         duration = max(dp / self.cfg.cart_speed_m_s, dr / self.cfg.rot_speed_rad_s, 0.2)
         self._segment = (start, goal_base, duration)
+        self._progress = 0.0
         self._t0 = obs.time_s
 
     def _track(self, obs: Observation) -> bool:
-        """One IK tick along the current segment; True once the end pose is reached."""
+        """One IK tick along the current segment; True once the end pose is reached.
+
+        The reference pose moves on by one tick's share of the segment only while the IK is
+        within `track_lag_m` / `track_lag_rad` of it, so the foot follows the segment's line
+        and keeps its orientation even where the joints' speed limit slows it down.
+        """
         start, goal, duration = self._segment
-        s = min(1.0, self._elapsed(obs) / duration)
-        self._q = self.ik.step(self._q, self.swing.other, _interp(start, goal, s), self.dt)
+        cfg = self.cfg
+        here = self._swing_in_base(self._q)
+        lag_p, lag_r = pose_error(here, _interp(start, goal, self._progress))
+        if lag_p < cfg.track_lag_m and lag_r < cfg.track_lag_rad:
+            self._progress = min(1.0, self._progress + self.dt / duration)
+        reference = _interp(start, goal, self._progress)
+        self._q = self.ik.step(self._q, self.swing.other, reference, self.dt)
         dp, dr = pose_error(self._swing_in_base(self._q), goal)
-        return s >= 1.0 and dp < 0.004 and dr < 0.03
+        return self._progress >= 1.0 and dp < 0.004 and dr < 0.03
 
     def _via_pose(self) -> np.ndarray:
         """Halfway from the lifted pose to the transfer pose, kept clear of the target plane.
@@ -236,6 +282,85 @@ class InchwormJump:
         if short > 0:
             via[:3, 3] = via[:3, 3] + short * n
         return via
+
+    def _plan_transfer(self) -> list[np.ndarray]:
+        """Joint waypoints from the lifted foot to the transfer pose, or [] (Cartesian then).
+
+        Tracking the transfer in Cartesian space, the IK can fold the arm into a joint stop on
+        the way (a yaw joint at 2.95 rad, the foot short of its goal). Instead the joints that
+        put the foot on the target are found first (from the current joints and the planner's
+        seeds), then those of the transfer pose above it from there (the same branch, so the
+        approach and descent along the normal stay in it); the arm moves straight in joint
+        space, through the via pose if the direct path passes a plane or the base foot.
+        """
+        base = self.swing.other
+        target = self._target_in_base(self.step.target)
+        clear = _offset(target, self.cfg.clearance_m)
+        q0 = np.asarray(self._q, float)
+        lifted = self.kin.swing_in_base(q0, base)
+        # the planes the foot must not pass: the base foot's, the target's and the one it
+        # lifted off (as (4, 4) poses whose z is the normal); a plane the transfer pose itself
+        # is behind (a target lower than the base) is not checked on the last leg
+        planes = [np.eye(4), target, _offset(lifted, -self.cfg.lift_m)]
+        if not self._clear_of(lifted, planes):
+            return []
+        ends = []
+        for seed in (q0, *(self.ik_home + k for k in IKReach.SEEDS)):
+            land = self.ik.reach(seed, base, target)
+            if not land.reachable:
+                continue
+            up = self.ik.reach(land.q, base, clear)
+            if up.reachable and self.ik.reach(up.q, base, target).reachable:
+                ends.append(up.q)
+        ends.sort(key=lambda q: float(np.abs(q - q0).max()))
+        via = None
+        for q1 in ends:
+            if self._path_clear([q0, q1], planes):
+                return [q1]
+            if via is None:
+                via = self._via_pose()
+            for seed in (q0, q1):
+                mid = self.ik.reach(seed, base, via)
+                if mid.reachable and self._path_clear([q0, mid.q, q1], planes):
+                    return [mid.q, q1]
+        return []
+
+    def _clear_of(self, pose: np.ndarray, planes: list[np.ndarray]) -> bool:
+        """The swing foot's housing at `pose` (base frame) in front of every plane in `planes`
+        (poses whose z axis is the normal) and outside the base foot's housing."""
+        margin = self.cfg.path_margin_m
+        pts = (pose @ _FOOT_POINTS.T).T[:, :3]
+        for plane in planes:
+            if float(((pts - plane[:3, 3]) @ plane[:3, 2]).min()) < -margin:
+                return False
+        half = _FOOT_HALF + 0.01
+        inside = np.all(np.abs(pts - _FOOT_CENTRE) < half, axis=1)
+        back = (invert(pose) @ _FOOT_POINTS.T).T[:, :3]
+        return not inside.any() and not np.all(np.abs(back - _FOOT_CENTRE) < half, axis=1).any()
+
+    def _path_clear(self, waypoints: list[np.ndarray], planes: list[np.ndarray], n: int = 16):
+        """Every sampled pose of the straight joint path through `waypoints` is clear."""
+        base = self.swing.other
+        end = self.kin.swing_in_base(waypoints[-1], base)
+        last_planes = [p for p in planes if self._clear_of(end, [p])]
+        legs = list(zip(waypoints[:-1], waypoints[1:], strict=True))
+        for i, (a, b) in enumerate(legs):
+            check = last_planes if i == len(legs) - 1 else planes
+            for s in np.linspace(0.0, 1.0, n + 1)[1:]:
+                if not self._clear_of(self.kin.swing_in_base(a + s * (b - a), base), check):
+                    return False
+        return True
+
+    def _joint_step(self) -> bool:
+        """Command the next tick of the joint-space transfer; True once it has ended."""
+        step = self.cfg.transfer_speed_rad_s * self.dt
+        goal = self._joint_path[0]
+        delta = goal - self._q
+        far = float(np.abs(delta).max())
+        self._q = goal.copy() if far <= step else self._q + delta * (step / far)
+        if far <= step:
+            self._joint_path.pop(0)
+        return not self._joint_path
 
     def _abort(self, obs: Observation, reason: str) -> None:
         self.aborted = True
@@ -303,9 +428,20 @@ class InchwormJump:
             return self._cmd(self._q)
         if p is Phase.LIFT:
             if self._track(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
-                self._enter(Phase.TRANSFER, obs)
-                self._via = self._via_pose()
-                self._start_segment(self._via, obs)
+                self._joint_path = self._plan_transfer()
+                if self._joint_path:
+                    self._enter(Phase.TRANSFER, obs, "in joint space")
+                else:
+                    self._enter(Phase.TRANSFER, obs)
+                    self._via = self._via_pose()
+                    self._start_segment(self._via, obs)
+            return self._cmd(self._q)
+        if p is Phase.TRANSFER and self._joint_path:
+            if self._joint_step():
+                self._joint_path = []
+                self._enter(Phase.APPROACH, obs)
+                above = _offset(self._target_in_base(self.step.target), cfg.approach_m)
+                self._start_segment(above, obs)
             return self._cmd(self._q)
         if p is Phase.TRANSFER and self._via is not None:
             # the via pose need not be met exactly: on to the transfer pose once near it
@@ -408,7 +544,10 @@ class InchwormJump:
         q = np.asarray(obs.joint_pos_rad, float)
         swing = self.swing
         self._last_swing = swing
-        self.pose[swing] = self.pose[swing.other] @ self.kin.swing_in_base(q, swing.other)
+        landed = self.pose[swing.other] @ self.kin.swing_in_base(q, swing.other)
+        # confirmed is clamped: the sole lies flat on the surface it landed on, whatever tilt
+        # the joints read at contact (a foot that met the steel on an edge is pulled flat)
+        self.pose[swing] = landed if self._returning else _onto_plane(landed, self.step.target)
         self._q = q
         self.events.append(
             (obs.time_s, f"step {self.step_index + 1} landed ({swing.name.lower()})")

@@ -45,6 +45,13 @@ class MagnetArrays:
     agrees within `agree_m` with the nearest steel the array's `*_array_steel` contact sensor
     finds, and the pull is levelled (`_level`); else, and always when touched or released, that
     nearest distance. Both sensors are the values MuJoCo computed in the previous step (4 ms).
+
+    The levelling wrench is computed on the contacts the coming step will split the pull over
+    (kinematics and collision at the current positions, which `mj_step` then recomputes
+    identically), not on the previous step's: where a contact set flickers (an array passing
+    the edge of a box buried in another, whose side face gives a contact with a horizontal
+    normal for a step or two), a wrench one step late pushed the foot 100 N sideways and down,
+    the next step pulled it back, and the foot bounced itself off the steel (inspect-i seed 2).
     """
 
     def __init__(
@@ -55,6 +62,7 @@ class MagnetArrays:
         range_inset_m: float = 0.0005,
         agree_m: float = 0.004,
     ):
+        self.model = model
         self.law = law or MagnetLaw()
         self.range_adr = [
             int(model.sensor_adr[model.sensor(f"{prefix}{f}_gap").id]) for f in ("front", "rear")
@@ -76,6 +84,7 @@ class MagnetArrays:
         ctrl = data.ctrl
         law = self.law
         f0, g0, reach = law.holding_force_n, law.decay_m, law.reach_m
+        level = [0.0, 0.0]  # hovering over steel: the pull to level (`_level`)
         for k in (0, 1):
             adr = self.sensor_adr[k]
             centred = False  # hovering over steel: the pull is levelled (`_level`)
@@ -96,7 +105,12 @@ class MagnetArrays:
                 f = 0.0
             self.force_n[k] = f
             ctrl[self.actuator_ids[k]] = f
-            self._level(data, k, f if centred else 0.0)
+            level[k] = f if centred else 0.0
+        if level[0] > 0.0 or level[1] > 0.0:
+            mujoco.mj_kinematics(self.model, data)
+            mujoco.mj_collision(self.model, data)
+        for k in (0, 1):
+            self._level(data, k, level[k])
 
     def _level(self, data: mujoco.MjData, k: int, f: float) -> None:
         """Make the actuator's pull act as the array's: `f` along its normal, no moment.

@@ -11,10 +11,17 @@ Every `switch_every_s` the switching decision S (Eq. 3.1: plane, foot area, heig
 `perception.switching`) is evaluated on a camera frame and kept in `decisions`; on one plane
 it should say mobile, and the run counts the frames where it did not (`switching_refusals`):
 they are logged, not acted on (the route already keeps the robot on its plane).
+
+Given the safety guard its commands pass through (`guard`), the run watches it: when the guard
+has changed every command for `guard_stop_s` in a row (wheels held back at a foot that no
+longer sees steel, say), the manoeuvre cannot go on, and the run ends there in a safe hold:
+wheels stopped, both arrays touched, the joints where they are, the reason reported. Without
+this the drive kept asking for wheel speed the guard kept refusing until the run timed out.
 """
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable
 
 import numpy as np
@@ -26,7 +33,7 @@ from controllers.steer import LineDrive, RobotPose, SteerConfig
 from perception.switching import decide_from_camera
 from planners.inspection import Drive, InspectionPlan
 
-U = MagnetMode.UNTOUCHED
+T, U = MagnetMode.TOUCHED, MagnetMode.UNTOUCHED
 FEET = {"front": Foot.FRONT, "rear": Foot.REAR}
 
 
@@ -39,6 +46,8 @@ class InspectionRun:
         steer: SteerConfig | None = None,
         blocked_tolerance_m: float = 0.02,
         switch_every_s: float = 2.0,
+        guard=None,
+        guard_stop_s: float = 1.0,
     ):
         self.plan = plan
         self.footprint_ok = footprint_ok
@@ -58,6 +67,10 @@ class InspectionRun:
         self.decisions: list[tuple[float, bool]] = []
         self.pending = None  # (decision, frame) not yet handed to a recorder
         self._last_switch = -float("inf")
+        self.guard = guard  # a controllers.safety.SafetyGuard, or None
+        self.guard_stop_s = guard_stop_s
+        self._guard_seen: Counter = Counter()
+        self._guard_since: float | None = None  # time of the first of the guard's run of changes
 
     @property
     def done(self) -> bool:
@@ -102,6 +115,8 @@ class InspectionRun:
 
     def update(self, obs: Observation) -> Command:
         self._switching(obs)
+        if not self.done:
+            self._watch_guard(obs)
         if self.done:
             return self._hold or Command(magnet_modes=(U, U))
         if self.current is None:
@@ -130,6 +145,30 @@ class InspectionRun:
         self.index += 1
         self.current = None
         self._hold = Command(joint_target_rad=cmd.joint_target_rad, magnet_modes=(U, U))
+
+    def _watch_guard(self, obs: Observation) -> None:
+        """End the run in a safe hold once the guard has changed `guard_stop_s` of commands in a
+        row (it changed the previous tick's command when its counts grew since then)."""
+        if self.guard is None:
+            return
+        counts = Counter(self.guard.violations)
+        grown = counts - self._guard_seen
+        self._guard_seen = counts
+        if not grown:
+            self._guard_since = None
+            return
+        if self._guard_since is None:
+            self._guard_since = obs.time_s - self.dt
+        if obs.time_s - self._guard_since < self.guard_stop_s - 1e-9:
+            return
+        kinds = ", ".join(sorted(grown))
+        self.failed = True
+        self.reason = (
+            f"the guard stopped action {self.index} ({kinds}) for {self.guard_stop_s:.1f} s: "
+            "safe hold"
+        )
+        self.events.append((obs.time_s, f"stopped: {self.reason}"))
+        self._hold = Command(joint_target_rad=tuple(obs.joint_pos_rad), magnet_modes=(T, T))
 
     def _fail(self, obs: Observation, reason: str, cmd: Command) -> None:
         self.failed = True

@@ -15,7 +15,8 @@ robot's body (driven over: inside the rectangle from the front foot's front edge
 foot's rear edge, as wide as a foot). `coverage` is the covered fraction of the total true bar
 length; `coverage_seen` and `coverage_driven` give the two parts. Success: the run completed its
 plan, coverage >= 0.99, no fall, no safety violation (no wheel ever touched anything but
-steel), no guard intervention, no MuJoCo warning.
+steel), no guard intervention, no MuJoCo warning. A run the guard stops for a second ends there
+in a safe hold (`controllers.inspection`), outcome "stopped" with the reason.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from ara_sim.backends import make_backend
 from ara_sim.camera import structure_cloud
 from ara_sim.scenarios import RunOptions, register, session
 from ara_sim.scenarios.jumps import fault_config
-from controllers.safety import Guarded
+from controllers.safety import Guarded, SafetyGuard
 from perception.cloud import PointCloud
 from perception.errors import AraError
 from perception.structure import fine_outline, segment_structure
@@ -193,8 +194,9 @@ def run_inspect(shape: str, options: RunOptions) -> dict:
         return _no_plan(shape, options, str(exc), time.perf_counter() - wall0)
     plan = planning["plan"]
     plan_wall_s = time.perf_counter() - wall0
-    run = InspectionRun(plan, planning["feet_ok"], backend.control_period_s)
-    guarded = Guarded(run)
+    guard = SafetyGuard()
+    run = InspectionRun(plan, planning["feet_ok"], backend.control_period_s, guard=guard)
+    guarded = Guarded(run, guard)
     tracker = CoverageTracker(backend, spec)
     with session(backend, options, f"inspect-{shape}") as recorder:
         if recorder is not None:

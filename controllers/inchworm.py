@@ -29,11 +29,13 @@ import enum
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 
 from controllers.arm_ik import ArmIK, pose_error
 from controllers.hardware import Command, MagnetMode, Observation
 from controllers.kinematics import ArmKinematics, Foot, home_arm, invert
 from controllers.robot import RobotGeometry
+from perception.boundary import to_plane_2d
 from planners.jump import JumpPlan, Step
 from planners.surfaces import FOOT_LENGTH_M
 
@@ -43,14 +45,15 @@ _GEO = RobotGeometry()
 _FOOT_HALF = np.array([_GEO.foot_length_m, _GEO.foot_width_m, _GEO.foot_height_m]) / 2
 _FOOT_CENTRE = np.array([0.0, 0.0, _FOOT_HALF[2]])  # the housing's centre in the foot frame
 # the housing's corners, edge midpoints and face centres (homogeneous, foot frame): a path
-# check samples these against the planes and the other foot
-_FOOT_POINTS = np.array(
-    [
-        [*(_FOOT_CENTRE + _FOOT_HALF * np.array(c)), 1.0]
-        for c in np.stack(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1]), -1).reshape(-1, 3)
-        if np.any(c)
-    ]
-)
+# check samples these against the steel and the other foot
+_CUBE = np.stack(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1]), -1).reshape(-1, 3)
+_CUBE = _CUBE[np.any(_CUBE != 0, axis=1)]
+_FOOT_POINTS = np.array([[*(_FOOT_CENTRE + _FOOT_HALF * c), 1.0] for c in _CUBE])
+# the base foot's keep-out box: its housing and the pillar on it, up to the first joint
+_PILLAR_TOP_M = _GEO.foot_height_m + 0.02 + _GEO.arm_offsets_m[0]
+_KEEP_OUT_HALF = np.array([_FOOT_HALF[0], _FOOT_HALF[1], _PILLAR_TOP_M / 2])
+_KEEP_OUT_CENTRE = np.array([0.0, 0.0, _PILLAR_TOP_M / 2])
+_KEEP_OUT_POINTS = np.array([[*(_KEEP_OUT_CENTRE + _KEEP_OUT_HALF * c), 1.0] for c in _CUBE])
 
 
 @dataclass(frozen=True)
@@ -89,7 +92,10 @@ class JumpConfig:
     track_lag_m: float = 0.003
     track_lag_rad: float = 0.017
     transfer_speed_rad_s: float = 0.4  # joint-space transfer: the fastest joint's speed
-    path_margin_m: float = 0.005  # a transfer's foot stays this far off the planes it passes
+    surface_margin_m: float = 0.025  # a transfer's foot stays this far out of the steel
+    turn_clearance_m: float = 0.12  # a foot turning to face the target does so this far off it
+    feet_margin_m: float = 0.01  # a transfer's foot keeps this far from the other foot
+    lift_more_m: float = 0.08  # a transfer may first rise this much higher above its lift-off
 
 
 class Phase(enum.Enum):
@@ -298,11 +304,7 @@ class InchwormJump:
         clear = _offset(target, self.cfg.clearance_m)
         q0 = np.asarray(self._q, float)
         lifted = self.kin.swing_in_base(q0, base)
-        # the planes the foot must not pass: the base foot's, the target's and the one it
-        # lifted off (as (4, 4) poses whose z is the normal); a plane the transfer pose itself
-        # is behind (a target lower than the base) is not checked on the last leg
-        planes = [np.eye(4), target, _offset(lifted, -self.cfg.lift_m)]
-        if not self._clear_of(lifted, planes):
+        if self._surface_clearance(lifted) < 0.0:
             return []
         ends = []
         for seed in (q0, *(self.ik_home + k for k in IKReach.SEEDS)):
@@ -313,41 +315,87 @@ class InchwormJump:
             if up.reachable and self.ik.reach(up.q, base, target).reachable:
                 ends.append(up.q)
         ends.sort(key=lambda q: float(np.abs(q - q0).max()))
-        via = None
-        for q1 in ends:
-            if self._path_clear([q0, q1], planes):
-                return [q1]
-            if via is None:
-                via = self._via_pose()
-            for seed in (q0, q1):
-                mid = self.ik.reach(seed, base, via)
-                if mid.reachable and self._path_clear([q0, mid.q, q1], planes):
-                    return [mid.q, q1]
+        for vias in self._via_candidates(lifted, target, clear):
+            for q1 in ends:
+                qs = self._via_joints(q0, vias, q1)
+                if qs is not None and self._path_clear([q0, *qs, q1]):
+                    return [*qs, q1]
         return []
 
-    def _clear_of(self, pose: np.ndarray, planes: list[np.ndarray]) -> bool:
-        """The swing foot's housing at `pose` (base frame) in front of every plane in `planes`
-        (poses whose z axis is the normal) and outside the base foot's housing."""
-        margin = self.cfg.path_margin_m
-        pts = (pose @ _FOOT_POINTS.T).T[:, :3]
-        for plane in planes:
-            if float(((pts - plane[:3, 3]) @ plane[:3, 2]).min()) < -margin:
-                return False
-        half = _FOOT_HALF + 0.01
-        inside = np.all(np.abs(pts - _FOOT_CENTRE) < half, axis=1)
-        back = (invert(pose) @ _FOOT_POINTS.T).T[:, :3]
-        return not inside.any() and not np.all(np.abs(back - _FOOT_CENTRE) < half, axis=1).any()
+    def _via_candidates(self, lifted: np.ndarray, target: np.ndarray, clear: np.ndarray):
+        """Via poses to try, fewest first: none; the midway pose kept off the target plane;
+        backed off along the target's normal, then turned to face it farther out than the
+        transfer pose (a foot starting next to a wall turns where it cannot touch it)."""
+        yield []
+        mid = self._via_pose()
+        yield [mid]
+        higher = _offset(lifted, self.cfg.lift_more_m)  # up off the surface it lifted from
+        yield [higher]
+        yield [higher, mid]
+        n, o = target[:3, 2], target[:3, 3]
+        pts = (lifted @ _FOOT_POINTS.T).T[:, :3]
+        backoff = max(0.0, self.cfg.turn_clearance_m - float(((pts - o) @ n).min()))
+        back = lifted.copy()
+        back[:3, 3] = lifted[:3, 3] + backoff * n
+        out = _offset(clear, self.cfg.turn_clearance_m)
+        yield [back, out]
+        yield [out]
 
-    def _path_clear(self, waypoints: list[np.ndarray], planes: list[np.ndarray], n: int = 16):
-        """Every sampled pose of the straight joint path through `waypoints` is clear."""
+    def _via_joints(self, q0: np.ndarray, vias: list[np.ndarray], q1: np.ndarray):
+        """Joints for each via pose, each solved from the previous joints (or the end's)."""
         base = self.swing.other
-        end = self.kin.swing_in_base(waypoints[-1], base)
-        last_planes = [p for p in planes if self._clear_of(end, [p])]
-        legs = list(zip(waypoints[:-1], waypoints[1:], strict=True))
-        for i, (a, b) in enumerate(legs):
-            check = last_planes if i == len(legs) - 1 else planes
+        out, q = [], q0
+        for via in vias:
+            for seed in (q, q1, 0.5 * (q + q1)):
+                hit = self.ik.reach(seed, base, via)
+                if hit.reachable:
+                    break
+            else:
+                return None
+            out.append(hit.q)
+            q = hit.q
+        return out
+
+    def _surface_clearance(self, pose: np.ndarray) -> float:
+        """How far [m] the swing foot's housing at `pose` (base frame) is outside the steel
+        (the known base surface and the target, each a solid below its face within its
+        outline, 5 cm more all round); negative where it is inside."""
+        world = self.pose[self.swing.other] @ pose
+        pts = (world @ _FOOT_POINTS.T).T[:, :3]
+        clearance = np.inf
+        for surface in (self.plan.base, self.plan.target):
+            if surface is None or surface.outline.is_empty:
+                continue
+            depth = (pts - surface.origin) @ surface.normal
+            xy = to_plane_2d(pts, surface.origin, surface.normal)
+            over = shapely.contains_xy(surface.outline.buffer(0.05), xy[:, 0], xy[:, 1])
+            if over.any():
+                clearance = min(clearance, float(depth[over].min()))
+        return clearance
+
+    def _feet_apart(self, pose: np.ndarray) -> bool:
+        """The swing foot's housing at `pose` (base frame) and the base foot's housing and
+        pillar are at least `feet_margin_m` apart (sampled points of each in the other)."""
+        gap = self.cfg.feet_margin_m
+        pts = (pose @ _FOOT_POINTS.T).T[:, :3]
+        if np.all(np.abs(pts - _KEEP_OUT_CENTRE) < _KEEP_OUT_HALF + gap, axis=1).any():
+            return False
+        back = (invert(pose) @ _KEEP_OUT_POINTS.T).T[:, :3]
+        return not np.all(np.abs(back - _FOOT_CENTRE) < _FOOT_HALF + gap, axis=1).any()
+
+    def _path_clear(self, waypoints: list[np.ndarray], n: int = 16) -> bool:
+        """Every sampled pose of the straight joint path through `waypoints` keeps the foot
+        `surface_margin_m` out of the steel (less only where its end is nearer: the transfer
+        pose of a foot landing by an edge, or its start) and clear of the other foot."""
+        base = self.swing.other
+        ends = (self.kin.swing_in_base(waypoints[k], base) for k in (0, -1))
+        need = min(self.cfg.surface_margin_m, *(self._surface_clearance(p) - 0.002 for p in ends))
+        if need < 0.0:
+            return False
+        for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
             for s in np.linspace(0.0, 1.0, n + 1)[1:]:
-                if not self._clear_of(self.kin.swing_in_base(a + s * (b - a), base), check):
+                pose = self.kin.swing_in_base(a + s * (b - a), base)
+                if self._surface_clearance(pose) < need or not self._feet_apart(pose):
                     return False
         return True
 

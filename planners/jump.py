@@ -28,7 +28,7 @@ before any magnet changes, and the plan is refused with a reason instead of atte
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
@@ -52,6 +52,7 @@ class JumpPlan:
     drive_m: float
     steps: tuple[Step, ...]
     target: Surface
+    base: Surface | None = None  # the base surface as the robot knows it (`known_base`)
 
 
 @dataclass(frozen=True)
@@ -190,9 +191,8 @@ def plan_jump(
             target.origin[0] + (n[1] * target.origin[1] + n[2] * target.origin[2]) / n[0]
         )
         d_max = min(d_max, x_corner - FOOT_LENGTH_M / 2 - cfg.wall_clearance_m)
-    if cross:
-        return _plan_cross(base, target, reach, d_max, cfg)
-    return _plan_walk(base, target, reach, d_max, cfg)
+    plan = (_plan_cross if cross else _plan_walk)(base, target, reach, d_max, cfg)
+    return replace(plan, base=base) if isinstance(plan, JumpPlan) else plan
 
 
 def _fits_somewhere(target: Surface, cfg: JumpConfig) -> bool:

@@ -143,6 +143,16 @@ class DynamixelTwin:
                 self.setpoint[k] += float(np.clip(goal - self.setpoint[k], -max_dq, max_dq))
             return self.setpoint.copy()
 
+    def goals(self) -> np.ndarray:
+        """The six goal positions [rad] in the control tables (what the host last wrote)."""
+        with self.lock:
+            return np.array(
+                [
+                    pulse_to_rad(_s32(self.table[i][ADDR_GOAL_POSITION : ADDR_GOAL_POSITION + 4]))
+                    for i in SERVO_IDS
+                ]
+            )
+
     def publish(self, q_rad: np.ndarray, qd_rad_s: np.ndarray) -> None:
         """Write the joints' present position and velocity into the control table."""
         with self.lock:

@@ -12,8 +12,11 @@ MuJoCo's `intvelocity` actuator (kp on the integrated set-point error is the PI'
 term, kv its proportional term).
 
 Watchdog: when no valid host frame has arrived for `watchdog_s` (40 ms) the firmware brakes the
-wheels (set-points ramped to zero at 200 rad/s^2) and keeps both arrays in the mode they are
-in: link loss never releases a foot. Faults on the wire (`WireFaults`) are applied to whole
+wheels (set-points ramped to zero at 200 rad/s^2) until the next valid COMMAND (a HEARTBEAT
+does not restart them), keeps both arrays in the mode they are in (link loss never releases a
+foot) and forgets the host's sequence numbers (it may have restarted), as `ara::HostLink` on the
+board does. A COMMAND out of range, or releasing both arrays, is refused and acted on in no
+way. Faults on the wire (`WireFaults`) are applied to whole
 frames at this end, seeded, so a faulty run is as reproducible as a clean one.
 """
 
@@ -223,11 +226,10 @@ class FirmwareTwin:
                     self.wheel_target = np.asarray(command.wheel_speed_rad_s, float)
                     self.modes = list(command.magnet_modes)
                     self.acted.append((msg.seq, msg.body))
+                    self.tripped = False  # only a COMMAND drives the wheels again
                 valid += 1
                 self.ack_seq = msg.seq
                 self.last_rx_s = now
-                if self.tripped:
-                    self.tripped = False
         self._bad_since_telemetry |= self.decoder.bad_frames > bad_before
         return valid
 
@@ -284,6 +286,7 @@ class FirmwareTwin:
             self._trip_speed = speed.copy()
             self._stopped = np.zeros(len(speed), bool)
             self.wheel_target[:] = 0.0
+            self.decoder.resync()  # the host may have restarted: forget its sequence numbers
         if self._stop_pending:
             # a wheel has stopped once it is below the threshold or has passed through zero
             self._stopped |= (np.abs(speed) < cfg.stopped_rad_s) | (speed * self._trip_speed < 0)

@@ -1,7 +1,10 @@
 """The twin's safety monitor: invariants checked on ground truth after every control tick.
 
 The robot software checks its own invariants on what it observes (controllers/); this monitor
-checks what actually happened in the physics, so a controller bug cannot hide from it:
+checks what the low level actually applied and what happened in the physics, so a controller
+bug cannot hide from it. The first three are judged on the command as the low level applies it
+(`check(applied)`: in process the command itself; over the serial twin the firmware's wheel
+targets and array modes and the servos' goals, whatever the host asked):
 
 - `both_released`: both magnet arrays released at once (the robot must never let go of both);
 - `wheels_moving_outside_mobile`: a wheel speed commanded while an array is not untouched;
@@ -64,6 +67,7 @@ class SafetyMonitor:
             self.events.append(SafetyEvent(self.twin.time_s, kind, detail))
 
     def check(self, command: Command) -> None:
+        """One control tick: `command` as the low level applied it, then the physics."""
         tw = self.twin
         modes = command.magnet_modes
         if all(m is MagnetMode.RELEASED for m in modes):
@@ -75,7 +79,8 @@ class SafetyMonitor:
         if command.joint_target_rad is not None:
             q = np.asarray(command.joint_target_rad)
             lo, hi = tw.joint_range[:, 0], tw.joint_range[:, 1]
-            if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9):
+            tol = 1e-3  # under one servo tick (1.5 mRad): a goal at a limit, as the servo holds it
+            if np.any(q < lo - tol) or np.any(q > hi + tol):
                 self._violate("joint_target_out_of_limits", str(np.round(q, 3).tolist()))
 
         d = tw.data

@@ -149,7 +149,18 @@ class SerialTwinBackend:
             raise BackendError("write() before configure()")
         self.host.write(command)
         self.sim.ticks += 1
-        self.safety.check(command)
+        self.safety.check(self.applied())
+
+    def applied(self) -> Command:
+        """What the low level is doing after the host's write: the firmware's wheel targets and
+        array modes, the servos' goals. The safety monitor judges this, not the request (the
+        host may have held it back, and a firmware bug must not hide behind a good request)."""
+        fw = self.firmware
+        return Command(
+            wheel_speed_rad_s=tuple(float(w) for w in fw.wheel_target),
+            joint_target_rad=tuple(float(q) for q in self.servos.goals()),
+            magnet_modes=(fw.modes[0], fw.modes[1]),
+        )
 
     def want_depth(self, on: bool) -> None:
         """As `SimBackend.want_depth`: the camera is the host's (USB), not on the wire."""

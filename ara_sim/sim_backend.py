@@ -28,6 +28,7 @@ from controllers.hardware import (
     Command,
     CommandError,
     FootState,
+    MagnetMode,
     Observation,
 )
 from scenes.world import ROBOT_PREFIX, PhysicsOptions, SceneSpec
@@ -169,6 +170,9 @@ class SimBackend:
             raise BackendError("write() on a backend that is not active")
         if not isinstance(command, Command):
             raise CommandError(f"expected a Command, got {type(command).__name__}")
+        if all(m is MagnetMode.RELEASED for m in command.magnet_modes):
+            # the low level's interlock, as the firmware's: one array always holds
+            raise CommandError("refused: a command may not release both arrays")
         tw = self.twin
         tw.set_wheel_speeds(np.asarray(command.wheel_speed_rad_s))
         if command.joint_target_rad is not None:
@@ -176,7 +180,7 @@ class SimBackend:
         tw.set_magnet_modes(command.magnet_modes)
         tw.step(self._steps)
         self.ticks += 1
-        self.safety.check(command)
+        self.safety.check(command)  # in process, the command is what the low level applies
 
     # ------------------------------------------------------------------ truth (twin side only)
     def warnings(self) -> int:

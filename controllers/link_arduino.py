@@ -22,6 +22,7 @@ from controllers.hardware import BackendError
 from controllers.serial_framing import FrameDecoder, encode_frame
 from controllers.serial_messages import (
     ARDUINO_TO_HOST,
+    HOST_TO_ARDUINO,
     Heartbeat,
     MsgType,
     Telemetry,
@@ -66,7 +67,7 @@ class ArduinoLink:
         self.undecodable = 0  # CRC-valid telemetry whose fields were out of range
         self.sent: deque[tuple[int, int, bytes]] = deque(maxlen=config.trace_len)
         self.received: deque[tuple[int, bytes]] = deque(maxlen=config.trace_len)
-        self._seq = 0
+        self._seq = dict.fromkeys(HOST_TO_ARDUINO, 0)  # one counter per type (docs/protocol.md)
         self._last_tx = -1e9
         self._last_rx = -1e9
         self._next_reopen = -1e9
@@ -104,9 +105,10 @@ class ArduinoLink:
             self._send(MsgType.HEARTBEAT, Heartbeat(int(now * 1000.0)).pack())
 
     def _send(self, msg_type: MsgType, body: bytes) -> None:
-        frame = encode_frame(msg_type, self._seq, body)
-        self.sent.append((int(msg_type), self._seq, body))
-        self._seq = (self._seq + 1) % 256
+        seq = self._seq[msg_type]
+        frame = encode_frame(msg_type, seq, body)
+        self.sent.append((int(msg_type), seq, body))
+        self._seq[msg_type] = (seq + 1) % 256
         self._last_tx = self.clock()
         if not self.transport.is_open:
             return  # the port is away: the frame is lost like on a pulled cable

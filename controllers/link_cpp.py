@@ -73,6 +73,15 @@ class CppLink:
         L.ara_watchdog_kick.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
         L.ara_watchdog_expired.restype = ctypes.c_int
         L.ara_watchdog_expired.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
+        L.ara_hostlink_new.restype = ctypes.c_void_p
+        L.ara_hostlink_new.argtypes = [ctypes.c_uint32]
+        L.ara_hostlink_free.argtypes = [ctypes.c_void_p]
+        L.ara_hostlink_push.restype = ctypes.c_int
+        L.ara_hostlink_push.argtypes = [ctypes.c_void_p, _u8p, ctypes.c_size_t, ctypes.c_uint32]
+        L.ara_hostlink_poll.restype = ctypes.c_int
+        L.ara_hostlink_poll.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
+        L.ara_hostlink_state.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_float), _u8p,
+                                         _u8p, _u8p]  # fmt: skip
 
     def crc16(self, data: bytes) -> int:
         return self.lib.ara_crc16(_buf(data), len(data))
@@ -110,6 +119,9 @@ class CppLink:
 
     def watchdog(self, timeout_ms: int) -> CppWatchdog:
         return CppWatchdog(self, timeout_ms)
+
+    def host_link(self, watchdog_ms: int) -> CppHostLink:
+        return CppHostLink(self, watchdog_ms)
 
 
 class CppDecoder:
@@ -164,3 +176,33 @@ class CppWatchdog:
 
     def expired(self, now_ms: int) -> bool:
         return bool(self.lib.ara_watchdog_expired(self.handle, now_ms & 0xFFFFFFFF))
+
+
+class CppHostLink:
+    """The board's handling of the host's bytes (`ara::HostLink`): what it applies and when."""
+
+    def __init__(self, link: CppLink, watchdog_ms: int):
+        self.lib = link.lib
+        self.handle = self.lib.ara_hostlink_new(watchdog_ms)
+
+    def close(self) -> None:
+        if self.handle:
+            self.lib.ara_hostlink_free(self.handle)
+            self.handle = None
+
+    def push(self, data: bytes, now_ms: int) -> int:
+        """Bytes received at `now_ms`; returns how many COMMANDs were applied."""
+        return self.lib.ara_hostlink_push(self.handle, _buf(data), len(data), now_ms & 0xFFFFFFFF)
+
+    def poll(self, now_ms: int) -> bool:
+        """The loop's watchdog check; True while the wheels are braked."""
+        return bool(self.lib.ara_hostlink_poll(self.handle, now_ms & 0xFFFFFFFF))
+
+    def state(self) -> tuple[tuple[float, ...], tuple[int, int], int, int]:
+        """(wheel targets, mode codes, ack seq, fault bits since the last call)."""
+        wheels, modes = (ctypes.c_float * 4)(), (ctypes.c_uint8 * 2)()
+        ack, faults = ctypes.c_uint8(), ctypes.c_uint8()
+        self.lib.ara_hostlink_state(
+            self.handle, wheels, modes, ctypes.byref(ack), ctypes.byref(faults)
+        )
+        return tuple(wheels), (modes[0], modes[1]), ack.value, faults.value

@@ -63,6 +63,8 @@ class WheelCommand:
             raise CommandError(f"wheel speeds must be 4 values within +-{MAX_WHEEL_SPEED_RAD_S}")
         if len(self.magnet_modes) != 2 or not all(m in MODE_CODE for m in self.magnet_modes):
             raise CommandError("magnet_modes must be two MagnetMode values")
+        if all(m is MagnetMode.RELEASED for m in self.magnet_modes):
+            raise CommandError("refused: a command may not release both arrays")
         return _COMMAND.pack(*speeds, *(MODE_CODE[m] for m in self.magnet_modes), 0)
 
     @classmethod
@@ -70,6 +72,8 @@ class WheelCommand:
         *speeds, front, rear, _flags = _COMMAND.unpack(body)
         if front not in CODE_MODE or rear not in CODE_MODE:
             raise ValueError("unknown magnet mode code")
+        if CODE_MODE[front] is CODE_MODE[rear] is MagnetMode.RELEASED:
+            raise ValueError("refused: a command may not release both arrays")
         if not all(math.isfinite(w) and abs(w) <= MAX_WHEEL_SPEED_RAD_S for w in speeds):
             raise ValueError("wheel speed out of range")
         return cls(tuple(speeds), (CODE_MODE[front], CODE_MODE[rear]))

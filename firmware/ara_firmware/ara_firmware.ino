@@ -10,8 +10,9 @@
 // IMU rear (each sensor every 4 ms; the range sensors sample every 10 ms in continuous mode).
 //
 // Safety:
-// - link watchdog (src/link): 40 ms without a valid host frame brakes the wheels; the arrays keep
-//   their mode (link loss never releases a foot);
+// - link watchdog (src/link, HostLink): 40 ms without a valid host frame brakes the wheels until
+//   the next valid COMMAND; the arrays keep their mode (link loss never releases a foot); a
+//   command that would release both arrays is refused like a corrupt frame;
 // - a hung I2C bus times out after 2 ms (Wire's timeout) instead of freezing the loop;
 // - the AVR's hardware watchdog resets the board if the loop stalls for 60 ms. After a reset the
 //   motor pins are inputs (the L298N enables need pull-downs: the motors stop) and the lead screws
@@ -69,11 +70,7 @@ const uint8_t kForcePins[2] = {A0, A1};
 
 ara::Quadrature wheel_enc[4], lift_enc[2];  // written by the ISRs: read with interrupts off
 
-ara::BodyLength kHostTypes[] = {{ara::kCommand, ara::kCommandBody},
-                                {ara::kHeartbeat, ara::kHeartbeatBody}};
-ara::FrameDecoder decoder(kHostTypes, 2);
-ara::Watchdog watchdog(kWatchdogMs);
-ara::Frame rx;
+ara::HostLink host(kWatchdogMs);  // frames, watchdog, the applied command (src/link)
 
 ara::Vl6180x range[2];
 ara::Mpu6050 imu[2];
@@ -81,9 +78,8 @@ ara::Attitude attitude[2];
 bool range_ok[2], imu_ok[2], imu_aligned[2];
 float gyro[2][3], accel[2][3];
 
-float wheel_target[4], wheel_setpoint[4], wheel_integral[4], wheel_speed[4], wheel_angle[4];
+float wheel_setpoint[4], wheel_integral[4], wheel_speed[4], wheel_angle[4];
 int32_t wheel_prev[4];
-uint8_t mode[2] = {ara::kUntouched, ara::kUntouched};
 float gap_est[2] = {kGapTarget, kGapTarget}, gap_var[2] = {1e-6f, 1e-6f}, gap_int[2];
 uint32_t gap_valid_ms[2];
 bool gap_seen[2];
@@ -92,7 +88,7 @@ bool lift_referenced[2];
 float lift_offset[2];  // lift height = count * kLiftMPerCount + offset [m]
 int16_t force_tare[2];
 float force_n[2];
-uint8_t ack_seq, tx_seq, faults;
+uint8_t tx_seq;
 uint32_t last_loop_us, last_telemetry_ms, tick;
 
 int32_t read_count(const ara::Quadrature& q) {
@@ -119,20 +115,6 @@ void coast(const uint8_t* pins) {
   analogWrite(pins[2], 0);
   digitalWrite(pins[0], LOW);
   digitalWrite(pins[1], LOW);
-}
-
-void on_frame(const ara::Frame& f) {
-  watchdog.kick(millis());
-  ack_seq = f.seq;
-  if (f.type != ara::kCommand) return;
-  ara::Command c;
-  if (!ara::parse_command(f.body, f.body_len, &c)) {
-    faults |= ara::kFaultBadFrame;
-    return;
-  }
-  for (int i = 0; i < 4; ++i) wheel_target[i] = c.wheel_speed[i];
-  mode[0] = c.mode[0];
-  mode[1] = c.mode[1];
 }
 
 bool gap_valid(int k) { return gap_seen[k] && millis() - gap_valid_ms[k] < kRangeStaleMs; }
@@ -173,9 +155,10 @@ void lift_loop(int k) {
     return;
   }
   float z = read_count(lift_enc[k]) * kLiftMPerCount + lift_offset[k];
-  float nominal = kLiftHeight[mode[k]];
+  uint8_t mode = host.command().mode[k];
+  float nominal = kLiftHeight[mode];
   float v;
-  bool gap_loop = mode[k] == ara::kUntouched && gap_valid(k) && gap_est[k] < kGapLoopMax &&
+  bool gap_loop = mode == ara::kUntouched && gap_valid(k) && gap_est[k] < kGapLoopMax &&
                   fabs(z - nominal) < 0.003f;
   if (gap_loop) {
     float e_mm = (kGapTarget - gap_est[k]) * 1000.0f;
@@ -204,8 +187,8 @@ void wheel_loop(bool stopped) {
       wheel_setpoint[i] = wheel_integral[i] = 0.0f;
       continue;
     }
-    float step =
-        constrain(wheel_target[i] - wheel_setpoint[i], -kWheelSlew * kDt, kWheelSlew * kDt);
+    float target = host.command().wheel_speed[i];
+    float step = constrain(target - wheel_setpoint[i], -kWheelSlew * kDt, kWheelSlew * kDt);
     wheel_setpoint[i] += step;
     float e = wheel_setpoint[i] - wheel_speed[i];
     wheel_integral[i] += e * kDt;
@@ -216,7 +199,7 @@ void wheel_loop(bool stopped) {
 void send_telemetry() {
   ara::Telemetry t = {};
   t.time_us = micros();
-  t.ack_seq = ack_seq;
+  t.ack_seq = host.ack_seq();
   for (int i = 0; i < 4; ++i) {
     t.wheel_angle[i] = wheel_angle[i];
     t.wheel_speed[i] = wheel_speed[i];
@@ -224,21 +207,20 @@ void send_telemetry() {
   for (int k = 0; k < 2; ++k) {
     t.gap[k] = gap_valid(k) ? gap_est[k] : NAN;
     t.force[k] = force_n[k];
-    t.mode[k] = mode[k];
+    t.mode[k] = host.command().mode[k];
     for (int j = 0; j < 4; ++j) t.quat[4 * k + j] = attitude[k].q[j];
     for (int j = 0; j < 3; ++j) {
       t.gyro[3 * k + j] = gyro[k][j];
       t.accel[3 * k + j] = accel[k][j];
     }
   }
-  t.faults = faults | (watchdog.expired(millis()) ? ara::kFaultWatchdog : 0);
+  t.faults = host.take_faults() | (host.tripped() ? ara::kFaultWatchdog : 0);
   for (int k = 0; k < 2; ++k)
     if (!gap_valid(k)) t.faults |= ara::kFaultGapSensor;
   if (Wire.getWireTimeoutFlag()) {  // the bus hung and was reset: this period's readings suspect
     Wire.clearWireTimeoutFlag();
     t.faults |= ara::kFaultGapSensor;
   }
-  faults = 0;
   uint8_t body[ara::kTelemetryBody];
   uint8_t frame[ara::kMaxEncoded + 1];
   size_t n = ara::pack_telemetry(t, body);
@@ -304,15 +286,13 @@ void setup() {
 
 void loop() {
   wdt_reset();
-  while (Serial.available() > 0) {
-    if (decoder.push((uint8_t)Serial.read(), &rx)) on_frame(rx);
-  }
+  while (Serial.available() > 0) host.push((uint8_t)Serial.read(), millis());
   uint32_t now_us = micros();
   if ((uint32_t)(now_us - last_loop_us) < kLoopUs) return;
   // one tick per ms; after a stall (a long telemetry write) skip ahead rather than burst
   last_loop_us = (uint32_t)(now_us - last_loop_us) > 5 * kLoopUs ? now_us : last_loop_us + kLoopUs;
   ++tick;
-  bool stopped = watchdog.expired(millis());  // link lost: wheels braked, arrays keep their mode
+  bool stopped = host.poll(millis());  // link lost: wheels braked, arrays keep their mode
   for (int k = 0; k < 2; ++k) {  // the gap estimate's prediction step, every tick
     gap_var[k] += kKalmanQ;
   }

@@ -81,4 +81,22 @@ void ara_watchdog_free(void* w) { delete static_cast<Watchdog*>(w); }
 void ara_watchdog_kick(void* w, uint32_t now_ms) { static_cast<Watchdog*>(w)->kick(now_ms); }
 int ara_watchdog_expired(void* w, uint32_t now_ms) { return static_cast<Watchdog*>(w)->expired(now_ms); }
 
+void* ara_hostlink_new(uint32_t watchdog_ms) { return new HostLink(watchdog_ms); }
+void ara_hostlink_free(void* h) { delete static_cast<HostLink*>(h); }
+// Push n bytes received at now_ms; returns how many COMMANDs were applied.
+int ara_hostlink_push(void* h, const uint8_t* bytes, size_t n, uint32_t now_ms) {
+  int applied = 0;
+  for (size_t i = 0; i < n; ++i) applied += static_cast<HostLink*>(h)->push(bytes[i], now_ms);
+  return applied;
+}
+int ara_hostlink_poll(void* h, uint32_t now_ms) { return static_cast<HostLink*>(h)->poll(now_ms); }
+void ara_hostlink_state(void* h, float* wheels, uint8_t* modes, uint8_t* ack, uint8_t* faults) {
+  HostLink* link = static_cast<HostLink*>(h);
+  for (int i = 0; i < 4; ++i) wheels[i] = link->command().wheel_speed[i];
+  modes[0] = link->command().mode[0];
+  modes[1] = link->command().mode[1];
+  *ack = link->ack_seq();
+  *faults = link->take_faults();
+}
+
 }  // extern "C"

@@ -9,6 +9,7 @@ import pytest
 
 from ara_sim.backends import make_backend
 from ara_sim.batch import run_trial, trial_seed
+from ara_sim.firmware_twin import WireFaults
 from ara_sim.scenarios import RunOptions, all_scenarios
 from ara_sim.serial_backend import SerialTwinBackend
 from ara_sim.sim_backend import SimConfig
@@ -122,3 +123,50 @@ def test_out_of_range_commands_never_reach_the_wire():
         assert len(backend.host.link.sent) == sent and not backend.firmware.acted
     finally:
         backend.close()
+
+
+@pytest.mark.parametrize("kind", ["sim", "serial"])
+def test_no_backend_releases_both_arrays(kind):
+    """The low level's interlock, in process and over the wire: refused, nothing applied."""
+    backend = make_backend(kind, build_fixture("wall", 0), SimConfig(seed=0))
+    try:
+        backend.activate()
+        before = list(backend.twin.modes)
+        both = (MagnetMode.RELEASED, MagnetMode.RELEASED)
+        with pytest.raises(CommandError, match="both arrays"):
+            backend.write(Command(magnet_modes=both))
+        assert list(backend.twin.modes) == before and backend.safety.total_violations == 0
+        if kind == "serial":
+            assert not backend.firmware.acted
+    finally:
+        backend.deactivate()
+        backend.close()
+
+
+def test_the_monitor_judges_what_the_firmware_applied():
+    """A link loss: the host holds the robot whatever the controller asks, so the wheels the
+    controller requests while an array is touched never reach the firmware: no violation. The
+    same requests in process are applied, and counted."""
+
+    def run(kind):
+        backend = make_backend(kind, build_fixture("wall", 0), SimConfig(seed=0))
+        try:
+            backend.activate()
+            touched = (MagnetMode.TOUCHED, MagnetMode.UNTOUCHED)
+            if kind == "serial":
+                backend.firmware.faults = WireFaults(quiet=((0.0, 10.0),))  # no telemetry: lost
+            for tick in range(30):  # 200 ms of nothing, then wheels while touched
+                backend.read()
+                if tick < 10:
+                    backend.write(Command())
+                else:
+                    backend.write(Command(wheel_speed_rad_s=(1.0,) * 4, magnet_modes=touched))
+            if kind == "serial":
+                assert not backend.read().link_ok  # the hold was the host's, not a quiet link
+            return dict(backend.safety.violations)
+        finally:
+            backend.deactivate()
+            backend.close()
+
+    assert run("sim").get("wheels_moving_outside_mobile", 0) > 0
+    assert run("serial").get("wheels_moving_outside_mobile", 0) == 0

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from controllers import link_fuzz
-from controllers.hardware import MagnetMode
+from controllers.hardware import CommandError, MagnetMode
 from controllers.link_arduino import ArduinoLink, LinkConfig
 from controllers.link_cpp import CppLink, build
 from controllers.serial_framing import FrameDecoder, encode_frame
@@ -63,6 +63,8 @@ def test_firmware_decodes_what_the_python_link_sends(cpp):
     for _ in range(40):
         speeds = tuple(float(x) for x in rng.uniform(-12, 12, 4).astype(np.float32))
         pair = (modes[rng.integers(3)], modes[rng.integers(3)])
+        if pair == (MagnetMode.RELEASED, MagnetMode.RELEASED):
+            pair = (MagnetMode.RELEASED, MagnetMode.TOUCHED)  # never sent: see below
         link.send_command(WheelCommand(speeds, pair))
         sent.append((speeds, pair))
     link._send(MsgType.HEARTBEAT, Heartbeat(12500).pack())
@@ -134,3 +136,99 @@ def test_cpp_decoder_fuzz_ci(cpp):
     """Both decoders against the cobs/crc oracle (CI size; `ara-sim bench link` runs >= 100k)."""
     stats = link_fuzz.run(400, cpp=cpp, seed=2)
     assert stats["examples"] == 400 and stats["frames_accepted"] > 0
+
+
+def test_no_side_of_the_wire_lets_both_arrays_go(cpp):
+    """The interlock below the controller: the host will not encode it, and neither the board
+    (C++) nor the firmware twin's message parser accepts it."""
+    both = (MagnetMode.RELEASED, MagnetMode.RELEASED)
+    with pytest.raises(CommandError, match="both"):
+        WheelCommand((0.0,) * 4, both).pack()
+    raw = WheelCommand((0.0,) * 4, (MagnetMode.RELEASED, MagnetMode.TOUCHED)).pack()
+    forged = raw[:16] + bytes((MODE_CODE[MagnetMode.RELEASED],) * 2) + raw[18:]
+    with pytest.raises(ValueError, match="both"):
+        WheelCommand.unpack(forged)
+    assert cpp.parse_command(forged) is None
+    assert cpp.parse_command(raw) is not None
+
+
+# --------------------------------------------------------------------- the board's host link
+WATCHDOG_MS = 40
+U, T, R = (MODE_CODE[m] for m in (MagnetMode.UNTOUCHED, MagnetMode.TOUCHED, MagnetMode.RELEASED))
+
+
+class _Host:
+    """Frames as the Python link writes them, one sequence counter per type (docs/protocol.md)."""
+
+    def __init__(self, first_seq: int = 0):
+        self.seq = {MsgType.COMMAND: first_seq, MsgType.HEARTBEAT: first_seq}
+
+    def frame(self, msg_type: MsgType, body: bytes) -> bytes:
+        seq = self.seq[msg_type]
+        self.seq[msg_type] = (seq + 1) & 0xFF
+        return encode_frame(msg_type, seq, body)
+
+    def command(self, speed: float, modes=(MagnetMode.UNTOUCHED,) * 2) -> bytes:
+        return self.frame(MsgType.COMMAND, WheelCommand((speed,) * 4, modes).pack())
+
+    def heartbeat(self) -> bytes:
+        return self.frame(MsgType.HEARTBEAT, Heartbeat(0).pack())
+
+
+@pytest.fixture
+def board(cpp):
+    link = cpp.host_link(WATCHDOG_MS)
+    yield link
+    link.close()
+
+
+def test_board_starts_braked_and_only_a_command_releases_the_wheels(board):
+    host = _Host()
+    assert board.poll(0)  # no host yet: braked
+    assert board.push(host.heartbeat(), 1) == 0
+    assert board.poll(2)  # a heartbeat is not a command
+    assert board.push(host.command(3.0), 3) == 1
+    assert not board.poll(4)
+    wheels, modes, ack, faults = board.state()
+    assert wheels == (3.0,) * 4 and modes == (U, U) and ack == 0 and faults == 0
+
+
+def test_board_brakes_on_silence_and_a_heartbeat_does_not_restart_the_wheels(board):
+    host = _Host()
+    board.push(host.command(5.0, (MagnetMode.TOUCHED, MagnetMode.UNTOUCHED)), 0)
+    assert not board.poll(WATCHDOG_MS)  # exactly the timeout: still alive
+    assert board.poll(WATCHDOG_MS + 1)  # silence: tripped
+    wheels, modes, _, _ = board.state()
+    assert wheels == (0.0,) * 4 and modes == (T, U)  # the arrays keep their modes
+    for t in range(50, 500, 20):  # the host comes back with heartbeats only
+        board.push(host.heartbeat(), t)
+        assert board.poll(t + 1) and board.state()[0] == (0.0,) * 4
+    assert board.push(host.command(2.0), 500) == 1  # the next command drives again
+    assert not board.poll(501) and board.state()[0] == (2.0,) * 4
+
+
+def test_board_forgets_the_hosts_sequence_numbers_after_a_loss(board):
+    first = _Host(first_seq=200)
+    for t in range(0, 100, 20):
+        board.push(first.command(1.0), t)
+    assert board.poll(200)  # the host died
+    restarted = _Host(first_seq=0)  # 0 is "behind" the last seen 204: refused without a resync
+    assert board.push(restarted.command(4.0), 250) == 1
+    assert board.state()[0] == (4.0,) * 4
+
+
+def test_board_never_acts_on_a_rejected_frame_and_says_so(board):
+    host = _Host()
+    board.push(host.command(1.0), 0)
+    board.state()  # clear the fault bits
+    corrupt = bytearray(host.command(9.0))
+    corrupt[3] ^= 0x40
+    assert board.push(bytes(corrupt), 10) == 0
+    forged = WheelCommand((1.0,) * 4, (MagnetMode.RELEASED, MagnetMode.TOUCHED)).pack()
+    forged = forged[:16] + bytes((R, R)) + forged[18:]
+    assert board.push(host.frame(MsgType.COMMAND, forged), 20) == 0
+    wheels, modes, ack, faults = board.state()
+    assert wheels == (1.0,) * 4 and modes == (U, U) and ack == 0  # nothing applied or acked
+    assert faults & Fault.BAD_FRAME
+    assert board.state()[3] == 0  # reported once
+    assert board.poll(WATCHDOG_MS + 1)  # rejected frames kicked no watchdog

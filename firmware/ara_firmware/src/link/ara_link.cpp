@@ -161,8 +161,57 @@ bool parse_command(const uint8_t* body, size_t n, Command* out) {
     c.mode[k] = body[16 + k];
     if (c.mode[k] > kReleased) return false;
   }
+  if (c.mode[0] == kReleased && c.mode[1] == kReleased) return false;
   *out = c;
   return true;
+}
+
+HostLink::HostLink(uint32_t watchdog_ms)
+    : types_{{kCommand, kCommandBody}, {kHeartbeat, kHeartbeatBody}},
+      decoder_(types_, 2),
+      watchdog_(watchdog_ms),
+      tripped_(true),
+      ack_seq_(0),
+      faults_(0),
+      bad_seen_(0) {
+  for (int i = 0; i < 4; ++i) command_.wheel_speed[i] = 0.0f;
+  command_.mode[0] = command_.mode[1] = kUntouched;
+}
+
+bool HostLink::push(uint8_t byte, uint32_t now_ms) {
+  bool got = decoder_.push(byte, &rx_);
+  if (decoder_.bad_frames() != bad_seen_) {
+    bad_seen_ = decoder_.bad_frames();
+    faults_ |= kFaultBadFrame;
+  }
+  if (!got) return false;
+  if (rx_.type == kCommand) {
+    Command c;
+    if (!parse_command(rx_.body, rx_.body_len, &c)) {
+      faults_ |= kFaultBadFrame;
+      return false;
+    }
+    command_ = c;
+    tripped_ = false;
+  }
+  watchdog_.kick(now_ms);
+  ack_seq_ = rx_.seq;
+  return rx_.type == kCommand;
+}
+
+bool HostLink::poll(uint32_t now_ms) {
+  if (!tripped_ && watchdog_.expired(now_ms)) {
+    tripped_ = true;
+    for (int i = 0; i < 4; ++i) command_.wheel_speed[i] = 0.0f;
+    decoder_.resync();
+  }
+  return tripped_;
+}
+
+uint8_t HostLink::take_faults() {
+  uint8_t f = faults_;
+  faults_ = 0;
+  return f;
 }
 
 size_t pack_telemetry(const Telemetry& t, uint8_t* out) {

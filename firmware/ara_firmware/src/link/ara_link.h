@@ -74,7 +74,8 @@ struct Command {
   uint8_t mode[2];       // MagnetMode, front then rear
 };
 
-// Parse a COMMAND body; false (nothing changed) if a field is out of range.
+// Parse a COMMAND body; false (nothing changed) if a field is out of range or the command
+// would release both arrays (the board's own interlock: one foot always holds).
 bool parse_command(const uint8_t* body, size_t n, Command* out);
 
 struct Telemetry {
@@ -102,6 +103,41 @@ class Watchdog {
   uint32_t timeout_ms_;
   uint32_t last_ms_;
   bool armed_;
+};
+
+// What the board does with the host's bytes, the protocol's rules in one place (host-tested):
+// - a valid COMMAND (CRC, length, sequence and every field in range) is applied, kicks the
+//   watchdog and is acknowledged; a valid HEARTBEAT kicks and is acknowledged, nothing more;
+// - a rejected frame (decoder or field check) is never acted on, kicks nothing and raises
+//   kFaultBadFrame;
+// - `poll()` trips the watchdog when no valid frame arrived for its timeout (and at start-up):
+//   the wheel targets go to zero and stay there until the next valid COMMAND (a HEARTBEAT does
+//   not restart the wheels); the arrays keep their modes; the host's sequence numbers are
+//   forgotten (it may have restarted).
+class HostLink {
+ public:
+  explicit HostLink(uint32_t watchdog_ms);
+  // One received byte at time now_ms; true when it completed a COMMAND that was applied.
+  bool push(uint8_t byte, uint32_t now_ms);
+  // Call every loop before using command(); returns whether the wheels are braked.
+  bool poll(uint32_t now_ms);
+  bool tripped() const { return tripped_; }
+  const Command& command() const { return command_; }
+  uint8_t ack_seq() const { return ack_seq_; }
+  // The fault bits raised since the last call (kFaultBadFrame), then cleared.
+  uint8_t take_faults();
+  const FrameDecoder& decoder() const { return decoder_; }
+
+ private:
+  BodyLength types_[2];
+  FrameDecoder decoder_;
+  Watchdog watchdog_;
+  Frame rx_;
+  Command command_;
+  bool tripped_;
+  uint8_t ack_seq_;
+  uint8_t faults_;
+  uint32_t bad_seen_;
 };
 
 }  // namespace ara

@@ -55,9 +55,15 @@ class DepthCamera:
         )
 
     def _design_camera_to_base(self) -> np.ndarray:
-        """T_rb,c from the model's kinematics (the camera is fixed to the front foot)."""
-        m, d = self.twin.model, self.twin.data
+        """T_rb,c from the model's kinematics (the camera is fixed to the front foot), worked out
+        on a scratch copy of the state: the live data is the physics', which a camera (or a
+        recorder's camera) must not touch, or a recorded run would not be the same run."""
+        m = self.twin.model
+        d = mujoco.MjData(m)
+        d.qpos[:] = self.twin.data.qpos
         mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_camlight(m, d)  # the camera frames (cam_xpos, cam_xmat)
         t_w_base = _homogeneous(d.xmat[self.base_body].reshape(3, 3), d.xpos[self.base_body])
         t_w_cam = _homogeneous(
             d.cam_xmat[self.cam_id].reshape(3, 3) @ _OPTICAL_FROM_MJCAM, d.cam_xpos[self.cam_id]

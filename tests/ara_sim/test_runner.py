@@ -66,3 +66,17 @@ def test_frames_go_only_to_a_controller_that_wants_them(kind):
     assert blind == [t for t in seeing if t <= 0.5 + 0.02 + 1e-9]  # up to the tick it said so
     assert len(blind) < len(seeing)
     np.testing.assert_array_equal(state_blind, state_seeing)  # the same run, bit for bit
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, seed", [("drive-wall", 0), ("jump-perpendicular", 3)])
+def test_a_recorded_run_is_the_same_run(tmp_path, name, seed):
+    from ara_sim.batch import comparable
+    from ara_sim.scenarios import RunOptions, get
+
+    scenario = get(name)
+    plain = scenario.run(RunOptions(seed=seed))
+    recorded = scenario.run(RunOptions(seed=seed, record=str(tmp_path / "run.rrd")))
+    assert (tmp_path / "run.rrd").stat().st_size > 0
+    recorded.pop("record", None), plain.pop("record", None)
+    assert comparable(recorded) == comparable(plain)  # every figure, to the last bit

@@ -26,6 +26,10 @@ Departures from the thesis:
   cluster's points along the line (within a band around it), robust to noise and stray points.
 - Lines 12-18 read "add if farther than d_min from V[j]" inside the loop over j; the intent,
   kept here, is "farther than d_min from every vertex".
+- An end vertex must lie on the steel's boundary (within `end_boundary_m`), as line 10's
+  "intersection with the boundary" says: where a bar meets a cross area at an acute angle (a
+  K), its points reach past the border into the wedge, and the line's end there, inside the
+  steel, made a spurious free end in the middle of the junction.
 """
 
 from __future__ import annotations
@@ -68,6 +72,7 @@ class GraphParams:
     on_steel_tol_m: float = 0.0005
     detour_candidates: int = 400
     elongation: float = 2.0  # length / width ratio above which a bar's PCA axis is trusted
+    end_boundary_m: float = 0.04  # a free end lies this close to the steel's boundary
 
 
 @dataclass(frozen=True)
@@ -118,6 +123,7 @@ def build_graph(clusters: object, outline_xy: object,
         pts.append(xy)
     steel = as_polygon(outline_xy)
     steel_tol = steel.buffer(p.on_steel_tol_m)
+    edge = steel.boundary
     shapely.prepare(steel_tol)
     trees = [cKDTree(xy) for xy in pts]
     touch = max(p.touch_m, 3.0 * _spacing(trees))
@@ -151,7 +157,8 @@ def build_graph(clusters: object, outline_xy: object,
                    if g.nodes[n]["kind"] == "border" and int(c.id) in g.nodes[n]["clusters"]]
         for end in _feature_line_ends(pts[k], centres[k], borders, steel, p):
             others = np.array([g.nodes[n]["pos"] for n in g.nodes])
-            if np.min(np.linalg.norm(others - end, axis=1)) > p.d_min_m:
+            at_boundary = edge.distance(shapely.Point(end)) <= p.end_boundary_m
+            if at_boundary and np.min(np.linalg.norm(others - end, axis=1)) > p.d_min_m:
                 node = g.number_of_nodes()
                 g.add_node(node, pos=tuple(end), kind="end", clusters=(int(c.id),))
                 wanted.append((k, node, (k,)))

@@ -37,6 +37,9 @@ MAX_SWING_RAD = 2.85
 MERGE_DEG = 12.0
 REVERSE_DEG = 168.0
 JUNCTION_M = 0.3  # the route is back at a junction when a leg starts this close to it
+PAST_NODE_M = 0.15  # a foot already this far past a turn's node pivots where it stands
+EARLY_M = 0.15  # a base foot may stop this far short of a turn's node (1 cm steps)
+STUB_M = 0.8  # a route that ends in a stub no pivot reaches, this short, ends before it
 
 
 @dataclass(frozen=True)
@@ -238,10 +241,18 @@ def plan_inspection(
                 None,
             )
             if back is None:
-                raise MotionPlanError(
-                    f"no pivot turns the robot from leg {i} to leg {j} at "
-                    f"({b[0]:.2f}, {b[1]:.2f}) with the footprint on the steel"
-                )
+                rest = sum(float(np.linalg.norm(q - p)) for p, q in legs[j:])
+                if rest > STUB_M:
+                    raise MotionPlanError(
+                        f"no pivot turns the robot from leg {i} to leg {j} at "
+                        f"({b[0]:.2f}, {b[1]:.2f}) with the footprint on the steel"
+                    )
+                # the route ends in a stub no pivot reaches: the robot drives up to the node
+                # and leaves the rest to the camera
+                drive(lead, d, farthest(robot.feet[lead], d, to_node), a)
+                skipped.extend(range(j, len(legs)))
+                j = len(legs)
+                break
             skipped.extend(range(j, back))
             j = back
             legs[j] = (b.copy(), legs[j][1])  # it resumes from where the robot is: this node
@@ -260,28 +271,41 @@ def _turn(robot, lead, trail, node, d, d_next, valid):
     """The first workable pivot at `node`: (lead's drive, base foot, swing angle, its landing)."""
     candidates = []
     # the lead foot stops on the node (its stop pose is on this leg), or the trailing foot does
-    # (the lead then stands half a span past the node, which must be steel)
+    # (the lead then stands half a span past the node, which must be steel). Where the node is
+    # at the very end of the steel (a K's diagonal ends square at the junction), the base may
+    # stop up to EARLY_M short of it; a base foot a little past the node already (back from a
+    # dead end shorter than the robot, which could not drive further) pivots where it stands.
     for base in (lead, trail):
         offset = 0.0 if base == lead else SPACING_M
-        lead_stop = float((node - robot.feet[lead]) @ d) + offset
-        mid_stop = node + (offset - 0.5 * SPACING_M) * d
-        if lead_stop < -0.03 or not valid(mid_stop, d):  # past the node already, or no room
+        to_node = float((node - robot.feet[lead]) @ d) + offset
+        if to_node < -PAST_NODE_M:
             continue
-        lead_stop = max(lead_stop, 0.0)
+        if to_node < 0.0:
+            stops = [(0.0, 0.0, robot.feet[base])]  # (short of the node, lead's drive, base)
+        else:
+            shorts = np.arange(0.0, min(EARLY_M, to_node) + 1e-9, 0.01)
+            stops = [
+                (float(s), to_node - float(s), node - s * d)
+                for s in shorts
+                if valid(node + (offset - s - 0.5 * SPACING_M) * d, d)
+            ]
         swing_from = d * (-1.0 if base == lead else 1.0)  # base -> swinging foot, before
         for side in (1.0, -1.0):  # the swinging foot lands ahead of / behind the base
             swing_to = side * d_next
             angle = _angle(swing_from, swing_to)
             if abs(angle) > MAX_SWING_RAD:
                 continue
-            new_pos = node + SPACING_M * swing_to
-            mid = node + 0.5 * SPACING_M * swing_to
-            if not valid(mid, d_next):
-                continue
-            swinging = robot.other(base)
-            front_leads = (swinging == "front") == (side > 0)
-            candidates.append((not front_leads, abs(angle), (lead_stop, base, angle, new_pos)))
+            for short, lead_stop, at in stops:
+                if not valid(at + 0.5 * SPACING_M * swing_to, d_next):
+                    continue
+                swinging = robot.other(base)
+                front_leads = (swinging == "front") == (side > 0)
+                landing = at + SPACING_M * swing_to
+                candidates.append(
+                    (not front_leads, abs(angle), short, (lead_stop, base, angle, landing))
+                )
+                break
     if not candidates:
         return None
-    candidates.sort(key=lambda c: (c[0], c[1]))
-    return candidates[0][2]
+    candidates.sort(key=lambda c: c[:3])
+    return candidates[0][3]

@@ -80,7 +80,9 @@ def _replay(plan):
     return states
 
 
-CASES = [(s, seed) for s in ("cross", "k", "l", "i", "t") for seed in (0, 1, 2)]
+CASES = [(s, seed) for s in ("cross", "k", "l", "i", "t") for seed in (0, 1, 2)] + [
+    ("k", seed) for seed in range(3, 9)
+]
 
 
 @pytest.mark.parametrize(("shape", "seed"), CASES)

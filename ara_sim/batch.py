@@ -56,7 +56,7 @@ class BatchConfig:
     @property
     def options(self) -> dict:
         """What every trial of the batch shares besides its seed (kept in `--out`'s meta)."""
-        return {"backend": self.backend, "faults": list(self.faults)}
+        return {"backend": self.backend, "faults": sorted(self.faults)}  # order is no matter
 
 
 def trial_seed(seed: int, index: int) -> int:

@@ -52,6 +52,8 @@ class TrialStore:
                 old = json.loads(meta_path.read_text())
             except (OSError, ValueError) as exc:
                 raise OutputError(f"{meta_path} is unreadable: {exc}") from exc
+            if not isinstance(old, dict):
+                raise OutputError(f"{meta_path} is not a batch's meta (a JSON object)")
             old = {**DEFAULT_OPTIONS, **old}  # written before batches had these options
             if {k: old.get(k) for k in meta} != meta:
                 raise ConfigError(
@@ -63,7 +65,8 @@ class TrialStore:
         self.finished = self._load()
 
     def _load(self) -> dict[int, dict]:
-        """Finished trials by index; a cut-short or unreadable line is dropped (rerun)."""
+        """Finished trials by index; a cut-short, unreadable or incomplete line is dropped (and
+        its trial run again)."""
         if not self.path.exists():
             return {}
         done: dict[int, dict] = {}
@@ -73,7 +76,11 @@ class TrialStore:
                 trial = json.loads(line) if line.endswith("\n") else None
             except ValueError:
                 trial = None
-            if isinstance(trial, dict) and isinstance(trial.get("index"), int):
+            if (
+                isinstance(trial, dict)
+                and isinstance(trial.get("index"), int)
+                and isinstance(trial.get("success"), bool)
+            ):
                 if trial["index"] not in done:
                     done[trial["index"]] = trial
                     kept.append(line)

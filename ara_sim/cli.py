@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import os
 import sys
 from typing import Any
@@ -61,18 +62,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def print_json(obj: Any) -> None:
-    """Print one JSON object on stdout (numpy scalars and arrays allowed)."""
-    sys.stdout.write(json.dumps(obj, default=_json_default) + "\n")
+    """Print one JSON object on stdout (numpy scalars and arrays allowed). JSON has no NaN or
+    infinity: a non-finite number is printed as null, so the output always parses."""
+    sys.stdout.write(json.dumps(_finite(obj), allow_nan=False) + "\n")
     sys.stdout.flush()
 
 
-def _json_default(value: Any) -> Any:
+def _finite(value: Any) -> Any:
     import numpy as np
 
-    if isinstance(value, np.generic):
-        return value.item()
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
     if isinstance(value, np.ndarray):
-        return value.tolist()
+        return _finite(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 

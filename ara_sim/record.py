@@ -34,6 +34,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ara_sim import OutputError
 from ara_sim.outputs import check_writable
 from ara_sim.record_layers import LayerLogger, timed
 from ara_sim.record_scene import body_path, log_static_geometry, quat_xyzw
@@ -77,9 +78,14 @@ class Recorder(LayerLogger):
         self.elapsed_s = 0.0
         start = time.perf_counter()
         self.path = check_writable(path)
-        fd, tmp = tempfile.mkstemp(
-            prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent
-        )
+        try:
+            fd, tmp = tempfile.mkstemp(
+                prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent
+            )
+        except OSError as exc:
+            raise OutputError(
+                f"cannot write a recording next to {self.path}: {exc.strerror}"
+            ) from exc
         os.close(fd)
         self.tmp = Path(tmp)
         self.twin = twin
@@ -209,8 +215,12 @@ class Recorder(LayerLogger):
         rec.disconnect()
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(self.tmp, 0o666 & ~umask)
-        os.replace(self.tmp, self.path)
+        try:
+            os.chmod(self.tmp, 0o666 & ~umask)
+            os.replace(self.tmp, self.path)
+        except OSError as exc:
+            self.tmp.unlink(missing_ok=True)
+            raise OutputError(f"cannot write the recording {self.path}: {exc.strerror}") from exc
         return self.path
 
     def abort(self) -> None:

@@ -31,6 +31,17 @@ TIMING = {
 }
 
 
+def _is_trial(trial) -> bool:
+    return (
+        isinstance(trial, dict)
+        and all(
+            isinstance(trial.get(k), int) and not isinstance(trial[k], bool)
+            for k in ("index", "seed")
+        )
+        and isinstance(trial.get("success"), bool)
+    )
+
+
 def load_trials(directory: str | Path) -> dict[str, list[dict]]:
     """Every trial under `directory`, by scenario; raises ConfigError when there is none."""
     root = Path(directory)
@@ -39,14 +50,18 @@ def load_trials(directory: str | Path) -> dict[str, list[dict]]:
     by_scenario: dict[str, dict[tuple, dict]] = defaultdict(dict)
     files = sorted(root.rglob(TRIALS_FILE))
     for path in files:
-        for line in path.read_text().splitlines():
+        for number, line in enumerate(path.read_text().splitlines(), 1):
             try:
                 trial = json.loads(line)
             except ValueError:
                 continue  # a line cut short by an interruption
-            if isinstance(trial, dict) and "index" in trial and "seed" in trial:
-                key = (str(path.parent), trial["index"])
-                by_scenario[str(trial.get("scenario", path.parent.name))].setdefault(key, trial)
+            if not _is_trial(trial):
+                raise ConfigError(
+                    f"{path}:{number}: not a trial record (a JSON object with an integer "
+                    "'index' and 'seed' and a true/false 'success')"
+                )
+            key = (str(path.parent), trial["index"])
+            by_scenario[str(trial.get("scenario", path.parent.name))].setdefault(key, trial)
     if not by_scenario:
         where = (
             f"{len(files)} {TRIALS_FILE} file(s) without trials" if files else f"no {TRIALS_FILE}"

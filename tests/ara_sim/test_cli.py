@@ -25,10 +25,11 @@ def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
 
 
 def assert_one_line_error(proc: subprocess.CompletedProcess) -> None:
-    assert proc.returncode != 0
+    """Bad input: exit 2 with one line, not an internal error (exit 1) nor a traceback."""
+    assert proc.returncode == 2, proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, proc.stderr
-    assert "Traceback" not in proc.stderr
+    assert "Traceback" not in proc.stderr and "internal error" not in proc.stderr
     assert proc.stdout == ""
 
 

@@ -129,3 +129,22 @@ def test_a_real_jump_trial_feeds_the_timing_sections(tmp_path):
     assert f"| jump-perpendicular | 1 | {trial['jump_duration_s']:.3g} |" in md
     assert "| jump-perpendicular perception | 1 |" in md and "| jump-perpendicular IK | 1 |" in md
     assert {"jump_durations.png", "timings.png"} <= set(plots)
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        {"index": 0, "seed": 1, "scenario": "x"},  # no success
+        {"index": "0", "seed": 1, "success": True},  # index not an integer
+        {"index": 0, "seed": 1, "success": "yes"},
+        [1, 2, 3],
+    ],
+)
+def test_a_line_that_is_not_a_trial_is_one_line_and_writes_nothing(tmp_path, capsys, line):
+    runs = tmp_path / "runs"
+    _write_trials(runs, [*_jump_trials(2, 0), line])
+    code = main(["report", str(runs), "-o", str(tmp_path / "out")])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert "trials.jsonl:3" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()

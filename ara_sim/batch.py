@@ -36,6 +36,8 @@ from ara_sim.batch_store import TrialStore
 
 Z_95 = 1.959963984540054  # two-sided 95 % standard normal quantile
 TIMING_SUFFIXES = ("wall_time_s", "wall_s", "_ms")  # keys that measure the machine, not the run
+MAX_TRIALS = 1_000_000
+MAX_WORKERS_PER_CORE = 4  # local engine; a Ray cluster has the cores it has
 COUNTERS = ("falls", "refused", "safety_violations", "jumps_attempted", "jumps_succeeded")
 
 
@@ -343,10 +345,20 @@ def run_batch(config: BatchConfig, progress: bool = False) -> tuple[dict, list[d
     from ara_sim.scenarios import get
 
     get(config.scenario)  # unknown scenario: ConfigError before any work
-    if config.trials <= 0:
-        raise ConfigError(f"--trials must be positive, got {config.trials}")
+    if not 0 < config.trials <= MAX_TRIALS:
+        raise ConfigError(f"--trials must be in [1, {MAX_TRIALS}], got {config.trials}")
     if config.workers is not None and config.workers <= 0:
         raise ConfigError(f"--workers must be positive, got {config.workers}")
+    cores = os.cpu_count() or 1
+    if (
+        config.engine == "local"
+        and config.workers
+        and config.workers > MAX_WORKERS_PER_CORE * cores
+    ):
+        raise ConfigError(
+            f"--workers {config.workers} on {cores} cores: at most {MAX_WORKERS_PER_CORE * cores} "
+            "local workers (each trial is a process that keeps a core busy)"
+        )
     if config.seed < 0:
         raise ConfigError(f"--seed must be non-negative, got {config.seed}")
     if config.engine not in ENGINES:

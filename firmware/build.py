@@ -121,7 +121,7 @@ def build(out: Path, core: Path = DEFAULT_CORE) -> dict:
             "linking",
         )
     hex_path = out / "ara_firmware.hex"
-    _run([objcopy, "-O", "ihex", "-R", ".eeprom", str(elf), str(hex_path)], "objcopy")
+    hex_path.unlink(missing_ok=True)  # an image that does not fit leaves nothing to flash
     sections = _sections(size, elf)
     flash = sections.get(".text", 0) + sections.get(".data", 0)
     ram = sections.get(".data", 0) + sections.get(".bss", 0)
@@ -141,6 +141,7 @@ def build(out: Path, core: Path = DEFAULT_CORE) -> dict:
         raise BuildError(
             f"static RAM {ram} bytes leaves under {STACK_RESERVE} of {RAM_LIMIT} for the stack"
         )
+    _run([objcopy, "-O", "ihex", "-R", ".eeprom", str(elf), str(hex_path)], "objcopy")
     return result
 
 

@@ -204,6 +204,8 @@ def test_local_and_ray_batches_give_identical_trials(tmp_path):
         ("--trials", "2", "--engine", "ray", "--address", "nonsense"),
         ("--trials", "2", "--address", "127.0.0.1:6379"),
         ("--trials", "2", "--backend", "usb"),
+        ("--trials", "100000000000"),
+        ("--trials", "10", "--workers", "500"),
         ("--trials", "2", "--fault", "no-such-fault"),
     ],
 )

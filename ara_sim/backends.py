@@ -16,7 +16,8 @@ from scenes.world import SceneSpec
 BACKENDS = ("sim", "serial")
 
 
-def make_backend(kind: str, spec: SceneSpec, config: SimConfig | None = None):
+def make_backend(kind: str | None, spec: SceneSpec, config: SimConfig | None = None):
+    kind = kind or "sim"
     if kind == "sim":
         backend = SimBackend(spec, config)
     elif kind == "serial":

@@ -26,7 +26,7 @@ from collections import Counter
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing import get_context
 
 import numpy as np
@@ -52,7 +52,7 @@ class BatchConfig:
     engine: str = "local"  # "local" or "ray"
     address: str | None = None  # Ray cluster address; None starts a local Ray
     out: str | None = None
-    backend: str = "sim"  # every trial's backend: "sim" (in-process) or "serial"
+    backend: str | None = None  # every trial's: "sim", "serial"; None: the scenario's default
     faults: tuple[str, ...] = ()  # faults injected inside the twin in every trial
 
     @property
@@ -113,7 +113,7 @@ def failure_reason(result: dict) -> str | None:
 
 
 def run_trial(
-    scenario: str, index: int, seed: int, backend: str = "sim", faults: tuple[str, ...] = ()
+    scenario: str, index: int, seed: int, backend: str | None = None, faults: tuple[str, ...] = ()
 ) -> dict:
     """Run one trial in this process; never raises for an error inside the scenario."""
     from ara_sim.scenarios import RunOptions, get
@@ -232,7 +232,7 @@ def on_pool(
     workers: int,
     make_pool: Callable[[int], ProcessPoolExecutor] = local_pool,
     first_pool: ProcessPoolExecutor | None = None,
-    backend: str = "sim",
+    backend: str | None = None,
     faults: tuple[str, ...] = (),
 ) -> Iterator[dict]:
     """Run trials (index, seed) on pools from `make_pool(size)` (the first may be given),
@@ -278,7 +278,7 @@ _CHILDREN: list[ProcessPoolExecutor] = []  # this process's own one-worker pool,
 
 
 def run_trial_fresh(
-    scenario: str, index: int, seed: int, backend: str = "sim", faults: tuple[str, ...] = ()
+    scenario: str, index: int, seed: int, backend: str | None = None, faults: tuple[str, ...] = ()
 ) -> dict:
     """`run_trial` in a fresh child process of this one, for engines that reuse their workers
     (Ray): the same isolation as the local pool, and a crash is exactly this trial's."""
@@ -363,12 +363,11 @@ def run_batch(config: BatchConfig, progress: bool = False) -> tuple[dict, list[d
         raise ConfigError(f"--seed must be non-negative, got {config.seed}")
     if config.engine not in ENGINES:
         raise ConfigError(f"unknown engine {config.engine!r} (choose from {', '.join(ENGINES)})")
-    from ara_sim.backends import BACKENDS
     from ara_sim.scenarios import RunOptions
 
-    if config.backend not in BACKENDS:
-        raise ConfigError(f"unknown backend {config.backend!r} (choose from {', '.join(BACKENDS)})")
-    RunOptions(faults=tuple(config.faults))  # an unknown fault: ConfigError before any work
+    # an unknown or unsupported fault or backend: ConfigError before any work
+    options = get(config.scenario).check(RunOptions(backend=config.backend, faults=config.faults))
+    config = replace(config, backend=options.backend, faults=tuple(sorted(config.faults)))
     store = TrialStore(config.out, config) if config.out else None
     finished = {i: t for i, t in (store.finished if store else {}).items() if i < config.trials}
     todo = [(i, trial_seed(config.seed, i)) for i in range(config.trials) if i not in finished]

@@ -28,15 +28,17 @@ def add_backend_and_faults(p: argparse.ArgumentParser, scope: str = "") -> None:
     p.add_argument(
         "--backend",
         choices=("sim", "serial"),  # ara_sim.backends.BACKENDS, without loading MuJoCo here
-        default="sim",
-        help=f"the in-process twin (sim, default) or the serial firmware twin{scope}",
+        default=None,
+        help=f"the in-process twin (sim) or the serial firmware twin{scope} (default: the "
+        "scenario's own: sim, serial for link-loss)",
     )
     p.add_argument(
         "--fault",
         action="append",
         default=[],
         metavar="NAME",
-        help=f"inject a fault inside the twin{scope} (repeatable): {', '.join(FAULTS)}",
+        help=f"inject a fault inside the twin{scope} (repeatable): {', '.join(FAULTS)}; a "
+        "scenario that cannot inject one refuses it",
     )
 
 

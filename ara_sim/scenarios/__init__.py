@@ -10,7 +10,7 @@ import contextlib
 import importlib
 import pkgutil
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ara_sim import ConfigError
 
@@ -26,7 +26,7 @@ FAULTS = {
 class RunOptions:
     seed: int = 0
     record: str | None = None
-    backend: str = "sim"
+    backend: str | None = None  # None: the scenario's own default (sim for most)
     faults: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
@@ -35,19 +35,53 @@ class RunOptions:
             raise ConfigError(f"unknown fault {unknown[0]!r} (choose from {', '.join(FAULTS)})")
 
 
+BACKENDS = ("sim", "serial")
+
+
 @dataclass(frozen=True)
 class Scenario:
+    """A registered scenario. `run(options)` checks the options against what the scenario
+    supports (a fault it does not inject, a backend it cannot run on or a recording it does not
+    write is refused in one line, never silently ignored), then runs it."""
+
     name: str
     summary: str
-    run: Callable[[RunOptions], dict]
+    body: Callable[[RunOptions], dict]
+    faults: tuple[str, ...] = tuple(FAULTS)
+    backends: tuple[str, ...] = BACKENDS  # the first is the default
+    records: bool = True
+
+    def check(self, options: RunOptions) -> RunOptions:
+        """The options with the default backend filled in; ConfigError if unsupported."""
+        backend = options.backend or self.backends[0]
+        if backend not in BACKENDS:
+            raise ConfigError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
+        if backend not in self.backends:
+            raise ConfigError(f"{self.name} runs on the {' or '.join(self.backends)} backend only")
+        unsupported = [f for f in options.faults if f not in self.faults]
+        if unsupported:
+            takes = f"takes only {', '.join(self.faults)}" if self.faults else "takes no fault"
+            raise ConfigError(f"{self.name} {takes}; not {unsupported[0]!r}")
+        if options.record and not self.records:
+            raise ConfigError(f"{self.name} does not write a recording")
+        return replace(options, backend=backend)
+
+    def run(self, options: RunOptions) -> dict:
+        return self.body(self.check(options))
 
 
 _REGISTRY: dict[str, Scenario] = {}
 
 
-def register(name: str, summary: str):
+def register(
+    name: str,
+    summary: str,
+    faults: tuple[str, ...] = tuple(FAULTS),
+    backends: tuple[str, ...] = BACKENDS,
+    records: bool = True,
+):
     def wrap(fn: Callable[[RunOptions], dict]) -> Callable[[RunOptions], dict]:
-        _REGISTRY[name] = Scenario(name, summary, fn)
+        _REGISTRY[name] = Scenario(name, summary, fn, tuple(faults), tuple(backends), records)
         return fn
 
     return wrap
@@ -60,13 +94,13 @@ def session(backend, options: RunOptions, name: str):
     Yields the `Recorder` (or None). On success the safety events go into the recording and it
     is moved into place; on any error it is dropped; the backend is always deactivated.
     """
-    backend.activate()
     recorder = None
-    if options.record:
-        from ara_sim.record import Recorder  # rerun loads only when a run records
-
-        recorder = Recorder(options.record, backend.twin, name, options.seed)
     try:
+        backend.activate()
+        if options.record:
+            from ara_sim.record import Recorder  # rerun loads only when a run records
+
+            recorder = Recorder(options.record, backend.twin, name, options.seed)
         yield recorder
         if recorder is not None:
             recorder.log_safety(backend.safety.events)

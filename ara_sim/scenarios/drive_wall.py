@@ -19,7 +19,9 @@ DISTANCE_M = 0.5
 HOLD_S = 10.0
 
 
-@register("drive-wall", "mobile mode up a vertical steel wall: drive 0.5 m, stop, hold 10 s")
+@register(
+    "drive-wall", "mobile mode up a vertical steel wall: drive 0.5 m, stop, hold 10 s", faults=()
+)
 def run(options: RunOptions) -> dict:
     spec = build_fixture("wall", options.seed)
     # the drive needs no camera; a recording shows its view twice a second

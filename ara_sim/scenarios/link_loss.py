@@ -28,7 +28,13 @@ WATCHDOG_LIMIT_MS = 100.0
 DETECT_LIMIT_MS = 200.0
 
 
-@register("link-loss", "serial twin: the link drops for 500 ms mid-drive up a wall, then returns")
+@register(
+    "link-loss",
+    "serial twin: the link drops for 500 ms mid-drive up a wall, then returns",
+    faults=(),
+    backends=("serial",),
+    records=False,
+)
 def run(options: RunOptions) -> dict:
     spec = build_fixture("wall", options.seed)
     faults = WireFaults(down=((DROP_AT_S, DROP_AT_S + DROP_FOR_S),), seed=options.seed)

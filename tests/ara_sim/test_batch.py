@@ -243,7 +243,7 @@ def test_out_of_one_backend_or_fault_set_refuses_another(capsys, tmp_path):
     old = tmp_path / "old"
     old.mkdir()
     (old / "batch.json").write_text(json.dumps({"scenario": "drive-wall", "seed": 0}))
-    TrialStore(old, BatchConfig("drive-wall", 1))._lock.close()
+    TrialStore(old, BatchConfig("drive-wall", 1, backend="sim"))._lock.close()
     with pytest.raises(ConfigError, match="on sim"):
         TrialStore(old, BatchConfig("drive-wall", 1, faults=("weak-magnet",)))
 

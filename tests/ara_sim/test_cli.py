@@ -84,6 +84,11 @@ def test_scene_writes_a_world_that_compiles_on_its_own(tmp_path):
         ("run", "drive-wall", "--seed", "-3"),
         ("run", "drive-wall", "--seed", "abc"),
         ("run", "drive-wall", "--record", "out.txt"),
+        # a scenario refuses what it cannot do rather than ignore it
+        ("run", "drive-wall", "--fault", "weak-magnet"),
+        ("run", "link-loss", "--backend", "sim"),
+        ("run", "link-loss", "--fault", "depth-noise-x3"),
+        ("run", "link-loss", "--record", "{tmp}/x.rrd"),
         ("scene", "hexagon", "-o", "{tmp}/x.xml"),
         ("scene", "k", "--width", "3.0", "-o", "{tmp}/x.xml"),
         ("scene", "k", "--thickness", "-1", "-o", "{tmp}/x.xml"),

@@ -171,7 +171,7 @@ class SerialTwinBackend:
             return None
         cfg = self.config
         self._next_frame_s += 1.0 / (cfg.camera_rate_hz or cfg.sensor.rate_hz)
-        return self.sim.camera.render() if self.sim.depth_wanted else None
+        return self.sim.camera_frame() if self.sim.depth_wanted else None
 
     # ------------------------------------------------------------------ truth and link figures
     def warnings(self) -> int:

@@ -10,7 +10,7 @@ Every tick the `SafetyMonitor` checks the invariants on the twin's ground truth.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -27,6 +27,7 @@ from controllers.hardware import (
     BackendError,
     Command,
     CommandError,
+    DepthFrame,
     FootState,
     MagnetMode,
     Observation,
@@ -49,6 +50,7 @@ class SimConfig:
     magnet_law: MagnetLaw = MagnetLaw()
     magnet_scale: tuple[float, float] = (1.0, 1.0)
     gravity_scale: float = 1.0
+    corrupt_frame_every: int = 0  # > 0: every n-th frame arrives flagged corrupt (a fault)
 
     def validate(self) -> None:
         steps = self.control_period_s / self.physics.timestep_s
@@ -75,6 +77,8 @@ class SimBackend:
         self.active = False
         self._next_frame_s = 0.0
         self.depth_wanted = True
+        self._frames = 0
+        self._corrupt_rng = np.random.default_rng([self.config.seed, 0xBAD])
         self._rng = np.random.default_rng([self.config.seed, 0xB4C])
         self.ticks = 0
 
@@ -126,6 +130,19 @@ class SimBackend:
         """Whether the controller uses depth frames (see `controllers.hardware.Backend`)."""
         self.depth_wanted = bool(on)
 
+    def camera_frame(self) -> DepthFrame:
+        """One rendered frame, as the driver delivers it: with the `corrupt_frame_every` fault,
+        the first frame and every n-th after it are garbage (points scrambled by up to half a
+        metre) and flagged invalid, as a driver flags a frame whose transfer failed its check."""
+        frame = self.camera.render()
+        self._frames += 1
+        n = self.config.corrupt_frame_every
+        if n > 0 and (self._frames - 1) % n == 0:
+            pts = frame.points_camera_m
+            scrambled = pts + self._corrupt_rng.uniform(-0.5, 0.5, pts.shape).astype(pts.dtype)
+            frame = replace(frame, points_camera_m=scrambled, depth_m=None, valid=False)
+        return frame
+
     # ------------------------------------------------------------------ cycle
     def read(self) -> Observation:
         if self.twin is None:
@@ -155,7 +172,7 @@ class SimBackend:
             )
         depth = None
         if self.camera is not None and tw.time_s + 1e-9 >= self._next_frame_s:
-            depth = self.camera.render() if self.depth_wanted else None
+            depth = self.camera_frame() if self.depth_wanted else None
             self._next_frame_s += 1.0 / (self.config.camera_rate_hz or self.config.sensor.rate_hz)
         return Observation(
             time_s=tw.time_s,

@@ -19,6 +19,7 @@ FAULTS = {
     "missing-pixels-20": "20 % of depth pixels missing",
     "extrinsics-off": "camera extrinsics wrong by 2 deg and 1 cm",
     "weak-magnet": "the rear magnet array at 50 % force",
+    "corrupt-frames": "the first depth frame and every 4th after it arrive scrambled and flagged",
 }
 
 

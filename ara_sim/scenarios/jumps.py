@@ -38,7 +38,12 @@ def fault_config(options: RunOptions) -> SimConfig:
         sensor = replace(sensor, dropout=0.2)
     scale = (1.0, 0.5) if "weak-magnet" in options.faults else (1.0, 1.0)
     return SimConfig(
-        seed=options.seed, camera=True, camera_rate_hz=2.0, sensor=sensor, magnet_scale=scale
+        seed=options.seed,
+        camera=True,
+        camera_rate_hz=2.0,
+        sensor=sensor,
+        magnet_scale=scale,
+        corrupt_frame_every=4 if "corrupt-frames" in options.faults else 0,
     )
 
 
@@ -162,6 +167,7 @@ def run_jump(
         "coverage": None,
         "route_length_m": None,
         "plan_wall_s": mission.plan_wall_s,
+        "frames_rejected": mission.frames_rejected,
         **_timings(mission),
         "mujoco_warnings": warnings,
         "sim_time_s": stats.sim_time_s,

@@ -2,10 +2,10 @@
 
     python -m controllers.serial_check --arduino /dev/ttyACM0 --dynamixel /dev/ttyUSB0 [--baud N]
 
-Configures a `RobotBackend` (Arduino handshake, ping of servos 1-6, profile velocity), reads one
-observation, prints one line and closes. On bad input (a port that does not exist, is busy, or
-answers nothing valid at the given baud rate) it prints one line to stderr and exits 2, never a
-traceback; 0 when the robot answered.
+Configures a `RobotBackend` (Arduino handshake, ping of servos 1-6, and writing their profile
+velocity, as every run does), reads one observation, prints one line and closes. On bad input
+(a port that does not exist, is busy, or answers nothing valid at the given baud rate) it prints
+one line to stderr and exits 2, never a traceback; 0 when the robot answered.
 """
 
 from __future__ import annotations
@@ -20,13 +20,38 @@ from controllers.serial_robot import RobotBackend, RobotConfig
 EXIT_BAD_INPUT = 2
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="serial_check", description=__doc__.splitlines()[0])
-    parser.add_argument("--arduino", default="/dev/ttyACM0", help="Arduino port or URL")
-    parser.add_argument("--dynamixel", default="/dev/ttyUSB0", help="Dynamixel bus port")
-    parser.add_argument("--baud", type=int, default=1_000_000, help="Arduino baud rate")
-    parser.add_argument("--connect-timeout", type=float, default=1.0, help="seconds")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The check's options, shared with `ara-sim link-check`."""
+    parser.add_argument(
+        "--arduino",
+        default="/dev/ttyACM0",
+        help="Arduino port or pyserial URL (default %(default)s)",
+    )
+    parser.add_argument(
+        "--dynamixel", default="/dev/ttyUSB0", help="Dynamixel bus port (default %(default)s)"
+    )
+    parser.add_argument(
+        "--baud", type=int, default=1_000_000, help="Arduino baud rate (default %(default)s)"
+    )
+    parser.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="how long to wait for the Arduino's first telemetry, in (0, 30] s (default 1)",
+    )
+
+
+def main(argv: list[str] | None = None, prog: str = "serial_check") -> int:
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
+    add_arguments(parser)
     args = parser.parse_args(argv)
+    if not 0.0 < args.connect_timeout <= 30.0:  # also refuses NaN
+        sys.stderr.write(f"{prog}: error: --connect-timeout must be in (0, 30] s\n")
+        return EXIT_BAD_INPUT
+    if args.baud <= 0:
+        sys.stderr.write(f"{prog}: error: --baud must be positive\n")
+        return EXIT_BAD_INPUT
     config = RobotConfig(
         link=LinkConfig(url=args.arduino, baud=args.baud, connect_timeout_s=args.connect_timeout),
         dynamixel_url=args.dynamixel,
@@ -37,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         backend.configure()
         obs = backend.read()
     except BackendError as exc:
-        sys.stderr.write(f"serial_check: error: {exc}\n")
+        sys.stderr.write(f"{prog}: error: {exc}\n")
         return EXIT_BAD_INPUT
     finally:
         if backend is not None:

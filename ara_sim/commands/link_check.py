@@ -12,25 +12,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Configure the real-robot backend (Arduino handshake, servos 1-6), read one "
         "observation and print one line; exit 2 with one line on a bad port.",
     )
-    p.add_argument("--arduino", default="/dev/ttyACM0", help="Arduino port or URL")
-    p.add_argument("--dynamixel", default="/dev/ttyUSB0", help="Dynamixel bus port")
-    p.add_argument("--baud", type=int, default=1_000_000, help="Arduino baud rate")
-    p.add_argument("--connect-timeout", type=float, default=1.0, help="seconds")
+    from controllers.serial_check import add_arguments
+
+    add_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from controllers.serial_check import main
 
-    return main(
-        [
-            "--arduino",
-            args.arduino,
-            "--dynamixel",
-            args.dynamixel,
-            "--baud",
-            str(args.baud),
-            "--connect-timeout",
-            str(args.connect_timeout),
-        ]
-    )
+    argv = ["--arduino", args.arduino, "--dynamixel", args.dynamixel, "--baud", str(args.baud)]
+    argv += ["--connect-timeout", repr(args.connect_timeout)]
+    return main(argv, prog="ara-sim link-check")

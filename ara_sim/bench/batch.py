@@ -1,12 +1,12 @@
 """`ara-sim bench batch`: how a batch scales from one local worker to two, same trials, same run.
 
 The trials are those of `ara-sim batch` (seeds from `SeedSequence(0)`) of `jump-random` when it
-is registered, else `drive-wall`. Each pool is started and warmed (every worker imports the
-scenarios) before its clock starts, so `batch_speedup_2w` is the steady-state ratio of one
-worker's wall time over two workers' (each the best of two interleaved runs: other load on the
-machine only ever slows a run down); `batch_speedup_2w_cold` includes starting the pool, as a
-short `ara-sim batch` pays it. Both engines run the same trials; the two runs' results are
-compared (without machine timings) and must be identical.
+is registered, else `drive-wall`, run as `ara-sim batch` runs them: each trial in a fresh process
+forked from the pool's server, so that start is part of every trial's time. `batch_speedup_2w`
+is one worker's wall time over two workers' for the same trials, each the best of two
+interleaved runs (other load on the machine only ever slows a run down). Both runs' results
+are compared (without machine timings) and must be identical. (The projection to 1,000 trials
+is `ara-sim bench jump`'s, from its 200.)
 
 Also one recorded run (`inspect-k` when registered, else `drive-wall`): the recorder's own wall
 time over the run's (`record_overhead_fraction`; the recorder stores its time in the file) and
@@ -18,10 +18,9 @@ from __future__ import annotations
 import os
 import tempfile
 import time
-from concurrent.futures import wait
 from pathlib import Path
 
-from ara_sim.batch import comparable, local_pool, on_pool, trial_seed
+from ara_sim.batch import comparable, on_pool, trial_seed
 from ara_sim.scenarios import all_scenarios
 
 PREFERRED = ("jump-random", "drive-wall")
@@ -57,22 +56,12 @@ def _recording_figures(names) -> dict:
     }
 
 
-def _pause(seconds: float) -> None:
-    time.sleep(seconds)
-
-
 def _timed_run(workers: int, scenario: str, todo: list[tuple[int, int]]) -> dict:
-    cold = time.perf_counter()
-    pool = local_pool(workers)
-    try:
-        # one pause per worker, held long enough that each worker takes one: all are started
-        wait([pool.submit(_pause, 0.3) for _ in range(workers)])
-        start = time.perf_counter()
-        trials = sorted(on_pool(scenario, todo, workers, first_pool=pool), key=lambda t: t["index"])
-        end = time.perf_counter()
-    finally:
-        pool.shutdown(wait=True)
-    return {"warm_s": end - start, "cold_s": end - cold - 0.3, "trials": trials}
+    """The trials on a fresh pool of `workers`, timed as `ara-sim batch` runs them (every trial
+    in a process of its own, forked from the pool's server: that start is part of each trial)."""
+    start = time.perf_counter()
+    trials = sorted(on_pool(scenario, todo, workers), key=lambda t: t["index"])
+    return {"wall_s": time.perf_counter() - start, "trials": trials}
 
 
 def run(quick: bool) -> dict:
@@ -85,23 +74,19 @@ def run(quick: bool) -> dict:
     for _ in range(1 if quick else 2):  # interleaved, best of each: robust to a busy machine
         for workers in (1, 2):
             runs[workers].append(_timed_run(workers, scenario, todo))
-    one = min(runs[1], key=lambda r: r["warm_s"])
-    two = min(runs[2], key=lambda r: r["warm_s"])
-    per_trial_2w_s = two["warm_s"] / n
+    one = min(runs[1], key=lambda r: r["wall_s"])
+    two = min(runs[2], key=lambda r: r["wall_s"])
+    per_trial_2w_s = two["wall_s"] / n
     return {
         "scenario": scenario,
         "trials": n,
         "cores": os.cpu_count(),
         "load_average_1min_at_start": load,
-        "one_worker_s": one["warm_s"],
-        "two_workers_s": two["warm_s"],
-        "batch_speedup_2w": one["warm_s"] / two["warm_s"],
-        "batch_speedup_2w_cold": min(r["cold_s"] for r in runs[1])
-        / min(r["cold_s"] for r in runs[2]),
+        "one_worker_s": one["wall_s"],
+        "two_workers_s": two["wall_s"],
+        "batch_speedup_2w": one["wall_s"] / two["wall_s"],
         "target_speedup_2w": 1.8,
         "trials_per_s_2w": 1.0 / per_trial_2w_s,
-        "projected_1000_trials_2w_min": 1000 * per_trial_2w_s / 60.0,
-        "target_1000_jump_random_min": 10.0,
         "identical_results": all(
             [comparable(t) for t in r["trials"]] == [comparable(t) for t in one["trials"]]
             for r in runs[1] + runs[2]

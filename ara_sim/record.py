@@ -39,6 +39,7 @@ from ara_sim.outputs import check_writable
 from ara_sim.record_layers import LayerLogger, timed
 from ara_sim.record_scene import body_path, log_static_geometry, quat_xyzw
 from controllers.hardware import FEET, Command, DepthFrame, MagnetMode, Observation
+from scenes.world import ROBOT_PREFIX
 
 CAMERA = "world/robot/front_foot/camera"
 _MODE_VALUE = {MagnetMode.RELEASED: 0.0, MagnetMode.UNTOUCHED: 1.0, MagnetMode.TOUCHED: 2.0}
@@ -102,7 +103,7 @@ class Recorder(LayerLogger):
             ),
         )
         m = twin.model
-        self.bodies = [b for b in range(m.nbody) if m.body(b).name.startswith("ara/")]
+        self.bodies = [b for b in range(m.nbody) if m.body(b).name.startswith(ROBOT_PREFIX)]
         self.times: list[float] = []
         self.poses: list[np.ndarray] = []  # (nbodies, 7): xyz + wxyz
         self.series: dict[str, list[float]] = {}

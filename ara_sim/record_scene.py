@@ -11,6 +11,8 @@ import mujoco
 import numpy as np
 import rerun as rr
 
+from scenes.world import ROBOT_PREFIX
+
 
 def quat_xyzw(wxyz: np.ndarray) -> np.ndarray:
     """MuJoCo's (w, x, y, z) quaternions as rerun's (x, y, z, w); any leading shape."""
@@ -19,7 +21,7 @@ def quat_xyzw(wxyz: np.ndarray) -> np.ndarray:
 
 def body_path(model: mujoco.MjModel, body: int) -> str:
     """Entity name of a robot body: its name without the `ara/` prefix."""
-    return model.body(body).name.replace("ara/", "") or "base"
+    return model.body(body).name.replace(ROBOT_PREFIX, "") or "base"
 
 
 def _rotation(quat_wxyz: np.ndarray) -> np.ndarray:

@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from controllers.hardware import Command, MagnetMode
+from scenes.world import ROBOT_PREFIX
 
 
 @dataclass
@@ -49,7 +50,7 @@ class SafetyMonitor:
     def __post_init__(self) -> None:
         self._resets = 0
         m = self.twin.model
-        prefix = "ara/"
+        prefix = ROBOT_PREFIX
         self.robot_geom = np.zeros(m.ngeom, dtype=bool)
         self.robot_geom[self.twin.robot_geoms] = True
         self.steel_geom = (m.geom_conaffinity & 4).astype(bool) & ~self.robot_geom

@@ -39,8 +39,12 @@ class PointCloud:
         if self.frame not in FRAMES:
             raise InputError(f"unknown frame {self.frame!r} (choose from {', '.join(FRAMES)})")
         pts = self.points
-        if not (isinstance(pts, np.ndarray) and pts.dtype == np.float64 and pts.ndim == 2
-                and pts.shape[1] == 3):
+        if not (
+            isinstance(pts, np.ndarray)
+            and pts.dtype == np.float64
+            and pts.ndim == 2
+            and pts.shape[1] == 3
+        ):
             pts = as_points(pts)
         if not np.isfinite(pts).all():
             raise InputError("cloud holds NaN or infinite points (build it with from_array)")
@@ -97,6 +101,11 @@ def voxel_downsample(cloud: PointCloud, voxel_m: float = 0.005) -> PointCloud:
         raise InputError(f"voxel size must be a positive number of metres, got {voxel_m}")
     if len(cloud) == 0:
         return cloud
+    span = np.ptp(cloud.points, axis=0)
+    reach = np.abs(cloud.points).max(axis=0)
+    if not (np.all(span / voxel_m < 2.0**40) and np.all(reach / voxel_m < 2.0**60)):
+        # the voxel indices would not fit an int64 (or the grid would be absurd)
+        raise InputError(f"cloud too large for {voxel_m} m voxels (spans {span.max():.3g} m)")
     ijk = np.floor(cloud.points / voxel_m).astype(np.int64)
     ijk -= ijk.min(axis=0)
     dims = ijk.max(axis=0) + 1
@@ -141,6 +150,8 @@ def to_robot(cloud: PointCloud, camera_to_base: np.ndarray) -> PointCloud:
 def load_cloud(path: str | Path, frame: str = "camera") -> PointCloud:
     """Read `.npy`, `.ply` or `.pcd`; NaN rows (no return) are dropped; the frame is as given."""
     p = Path(path)
+    if p.is_dir():
+        raise CloudFileError(f"cannot read {p}: a directory, not a cloud file")
     if not p.is_file():
         raise CloudFileError(f"cannot read {p}: no such file")
     suffix = p.suffix.lower()

@@ -124,6 +124,11 @@ def _bad_files(tmp_path):
     (tmp_path / "junk.pcd").write_bytes(b"\x00\x13garbage" * 40)
     files["garbage"] = tmp_path / "junk.pcd"
     files["missing"] = tmp_path / "missing.ply"
+    huge = np.random.default_rng(1).uniform(-1e30, 1e30, (2000, 3))  # not metres of a scene
+    np.save(tmp_path / "huge.npy", huge)
+    files["huge"] = tmp_path / "huge.npy"
+    (tmp_path / "a_dir.ply").mkdir()
+    files["directory"] = tmp_path / "a_dir.ply"
     return files
 
 

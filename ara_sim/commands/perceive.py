@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -69,7 +70,11 @@ def _transform(path: str | None) -> np.ndarray:
         return LEVEL_CAMERA
     p = Path(path)
     try:
-        T = np.load(p) if p.suffix == ".npy" else np.loadtxt(p).reshape(4, 4)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # loadtxt warns of an empty file; we say it below
+            T = np.load(p) if p.suffix == ".npy" else np.loadtxt(p)
+        if np.size(T) != 16:
+            raise ValueError(f"{np.size(T)} numbers, not the 16 of a 4 x 4 matrix")
     except (OSError, ValueError) as exc:
         raise InputError(f"cannot read transform {p}: {exc}") from None
     return check_transform(np.asarray(T, dtype=np.float64).reshape(4, 4) if np.size(T) == 16 else T)

@@ -5,7 +5,8 @@ it planned) becomes `controllers.steer.LineDrive` and `controllers.pivot.PivotSt
 one `RobotPose` (front foot from wheel odometry, rear from the arm's kinematics). A drive
 stopped by the steel-edge guard short of its goal, or a pivot that could not land, ends the run
 where it is, in mobile mode (or with both feet clamped if a foot could not land back): the robot
-never drives on into the unknown.
+never drives on into the unknown. A pivot's swing is aimed afresh from the pose estimate when
+it starts, so the foot lands on the next member's centre line (`planners.inspection.aim_landing`).
 
 Every `switch_every_s` the switching decision S (Eq. 3.1: plane, foot area, height, from
 `perception.switching`) is evaluated on a camera frame and kept in `decisions`; on one plane
@@ -28,10 +29,10 @@ import numpy as np
 
 from controllers.hardware import Command, MagnetMode, Observation
 from controllers.kinematics import Foot
-from controllers.pivot import PivotStep
-from controllers.steer import LineDrive, RobotPose, SteerConfig
+from controllers.pivot import MAX_SWING_RAD, PivotStep
+from controllers.steer import LineDrive, RobotPose, SteerConfig, wrap
 from perception.switching import decide_from_camera
-from planners.inspection import Drive, InspectionPlan
+from planners.inspection import Drive, InspectionPlan, Pivot, aim_landing
 
 T, U = MagnetMode.TOUCHED, MagnetMode.UNTOUCHED
 FEET = {"front": Foot.FRONT, "rear": Foot.REAR}
@@ -48,6 +49,7 @@ class InspectionRun:
         switch_every_s: float = 2.0,
         guard=None,
         guard_stop_s: float = 1.0,
+        max_aim_rad: float = np.radians(15.0),
     ):
         self.plan = plan
         self.footprint_ok = footprint_ok
@@ -69,6 +71,7 @@ class InspectionRun:
         self._last_switch = -float("inf")
         self.guard = guard  # a controllers.safety.SafetyGuard, or None
         self.guard_stop_s = guard_stop_s
+        self.max_aim_rad = max_aim_rad
         self._guard_seen: Counter = Counter()
         self._guard_since: float | None = None  # time of the first of the guard's run of changes
 
@@ -94,11 +97,40 @@ class InspectionRun:
             )
             note = f"drive {action.lead} leading {action.stop_at:.2f} m"
         else:
-            self.current = PivotStep(
-                self.pose, FEET[action.base], action.angle_rad, steer=self.steer
+            angle = self._aimed(action)
+            self.current = PivotStep(self.pose, FEET[action.base], angle, steer=self.steer)
+            note = (
+                f"pivot about the {action.base} foot by {np.degrees(angle):.1f} deg "
+                f"(planned {np.degrees(action.angle_rad):.1f})"
             )
-            note = f"pivot about the {action.base} foot by {np.degrees(action.angle_rad):.0f} deg"
         self.events.append((obs.time_s, f"action {self.index}: {note}"))
+
+    def _aimed(self, pivot: Pivot) -> float:
+        """The swing that lands the foot on the next leg's centre line from where the base foot
+        is now (`planners.inspection.aim_landing`, as the planner aimed it from where it put
+        the feet: a few centimetres of drift put the landed foot that much off the member, at
+        a narrow bar's edge); the plan's angle where the line is out of reach or the aim would
+        move the landing by more than `max_aim_rad`."""
+        if pivot.line_origin is None or pivot.line_direction is None:
+            return pivot.angle_rad
+        base = self.pose.foot(FEET[pivot.base])[:2]
+        rel = self.pose.foot(FEET[pivot.base].other)[:2] - base
+        start = float(np.arctan2(rel[1], rel[0]))
+        planned = start + pivot.angle_rad
+        to = aim_landing(
+            base,
+            pivot.line_origin,
+            pivot.line_direction,
+            np.array([np.cos(planned), np.sin(planned)]),
+            float(np.linalg.norm(rel)),
+        )
+        if to is None:
+            return pivot.angle_rad
+        correction = wrap(float(np.arctan2(to[1], to[0])) - planned)
+        angle = pivot.angle_rad + correction
+        if abs(correction) > self.max_aim_rad or abs(angle) > MAX_SWING_RAD:
+            return pivot.angle_rad
+        return angle
 
     @property
     def switching_refusals(self) -> int:

@@ -13,9 +13,13 @@ robot drives each leg with one foot leading (`controllers.steer.LineDrive`), and
   foot) or behind. Which foot, and which side, is the first candidate whose stop pose and final
   pose both keep the whole footprint on the steel (`planners.free_space.FreeSpace`) and whose
   swing is within the yaw joints' range; candidates that leave the camera (front) foot leading
-  come first. Where no pivot reaches the next member (a stub shorter than the robot), the
-  robot leaves it to the camera and goes on where the route comes back to that node; the plan
-  lists such legs as `skipped`.
+  come first. The base may stop up to `EARLY_M` short of the node where the steel ends at it,
+  or pivot where it stands a little past it; the swing is aimed (`aim_landing`) so the foot
+  lands on the next member's centre line from where the base stands, and the executor aims it
+  again from where the base really is. Where no pivot reaches the next member (a stub shorter
+  than the robot), the robot leaves it to the camera and goes on where the route comes back to
+  that node, turning where that member's line crosses its own; the plan lists such legs as
+  `skipped` (also a stub no pivot reaches at the route's end, which then ends before it).
 
 Frame: the map frame the route is given in (metres, radians). The robot starts with its front
 foot at `front` and its rear foot at `rear`, and first moves along its own axis onto the route's
@@ -59,6 +63,10 @@ class Pivot:
     base: str  # the foot that stays clamped
     angle_rad: float  # counter-clockwise swing of the other foot about it
     at: np.ndarray  # (2,) the base foot's position
+    # the next leg's centre line (a point, a unit direction): where the swinging foot should
+    # land, so the executor can aim the swing from where the base foot really is
+    line_origin: np.ndarray | None = None
+    line_direction: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -80,6 +88,32 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
     """Counter-clockwise angle from direction a to direction b, in (-pi, pi]."""
     return math.atan2(a[0] * b[1] - a[1] * b[0], float(a @ b))
+
+
+def aim_landing(
+    base: np.ndarray,
+    line_origin: np.ndarray,
+    line_direction: np.ndarray,
+    planned: np.ndarray,
+    span_m: float = SPACING_M,
+) -> np.ndarray | None:
+    """The unit direction from the base foot `base` (2,) that lands the swinging foot, `span_m`
+    away, on the line (`line_origin`, `line_direction`): of the two, the one nearer the unit
+    direction `planned`; None if the line is out of reach.
+
+    The landing B + r (cos t, sin t) is on the line where n . (B + r u(t) - p) = 0, n the line's
+    normal: cos(t - phi_n) = n . (p - B) / r.
+    """
+    u = np.asarray(line_direction, float)
+    u = u / np.linalg.norm(u)
+    n = np.array([-u[1], u[0]])
+    c = float(n @ (np.asarray(line_origin, float) - np.asarray(base, float))) / span_m
+    if abs(c) >= 1.0:
+        return None
+    phi_n = math.atan2(n[1], n[0])
+    options = [phi_n + s * math.acos(c) for s in (1.0, -1.0)]
+    t = max(options, key=lambda t: math.cos(t) * planned[0] + math.sin(t) * planned[1])
+    return np.array([math.cos(t), math.sin(t)])
 
 
 def _intersection(a1, b1, a2, b2) -> np.ndarray | None:
@@ -220,8 +254,18 @@ def plan_inspection(
             nxt = legs[j] if j < len(legs) else None
             if nxt is None or abs(math.degrees(_angle(d, nxt[1] - nxt[0]))) >= REVERSE_DEG:
                 # the route's end or a dead end: as far as the steel allows (past the node if
-                # it does: the graph's end node sits a little inside the steel's end)
-                drive(lead, d, farthest(robot.feet[lead], d, to_node + 0.3), a)
+                # it does: the graph's end node sits a little inside the steel's end). Within
+                # MERGE_DEG of the robot's own axis it drives straight on along that axis: the
+                # last piece of a bar (centre to end node) is a few degrees off the piece before
+                # it, and turning the whole robot onto it swung the trailing foot sideways,
+                # which at a junction's edge left no room to drive at all
+                axis = _unit(robot.feet[lead] - robot.feet[robot.other(lead)])
+                if abs(math.degrees(_angle(d, axis))) < MERGE_DEG:
+                    line, d = robot.feet[lead].copy(), axis
+                    to_node = float((b - robot.feet[lead]) @ d)
+                else:
+                    line = a
+                drive(lead, d, farthest(robot.feet[lead], d, to_node + 0.3), line)
                 break
             d_next = _unit(nxt[1] - nxt[0])
             if abs(math.degrees(_angle(d, d_next))) < MERGE_DEG:  # straight on: to the node
@@ -231,7 +275,9 @@ def plan_inspection(
             if choice is not None:
                 base_dist, base, angle, new_pos = choice
                 drive(lead, d, base_dist, a)
-                actions.append(Pivot(base, angle, robot.feet[base].copy()))
+                actions.append(
+                    Pivot(base, angle, robot.feet[base].copy(), b.copy(), d_next.copy())
+                )
                 robot.feet[robot.other(base)] = new_pos
                 break
             # no pivot reaches the next member (a stub shorter than the robot, say): leave it
@@ -255,7 +301,15 @@ def plan_inspection(
                 break
             skipped.extend(range(j, back))
             j = back
-            legs[j] = (b.copy(), legs[j][1])  # it resumes from where the robot is: this node
+            # it resumes on the member the route comes back along, turning where that member's
+            # line crosses this leg's (near this node), else at this node
+            p, q = legs[j]
+            x = _intersection(a, b, p, q)
+            if x is not None and np.linalg.norm(x - b) <= JUNCTION_M:
+                b = x
+                legs[i] = (a, b)
+                to_node = float((b - robot.feet[lead]) @ d)
+            legs[j] = (b.copy(), q)
         i = j
     route_legs = legs[lead_in:]
     length = float(sum(np.linalg.norm(e - s) for s, e in route_legs))
@@ -289,14 +343,23 @@ def _turn(robot, lead, trail, node, d, d_next, valid):
                 for s in shorts
                 if valid(node + (offset - s - 0.5 * SPACING_M) * d, d)
             ]
-        swing_from = d * (-1.0 if base == lead else 1.0)  # base -> swinging foot, before
         for side in (1.0, -1.0):  # the swinging foot lands ahead of / behind the base
-            swing_to = side * d_next
-            angle = _angle(swing_from, swing_to)
-            if abs(angle) > MAX_SWING_RAD:
-                continue
             for short, lead_stop, at in stops:
-                if not valid(at + 0.5 * SPACING_M * swing_to, d_next):
+                # base -> swinging foot before the swing: along the leg after a drive, else
+                # the robot's axis where it stands
+                if lead_stop > 1e-3:
+                    swing_from = d * (-1.0 if base == lead else 1.0)
+                else:
+                    swing_from = _unit(robot.feet[robot.other(base)] - robot.feet[base])
+                # aimed onto the next member's centre line from where the base stands (the
+                # executor aims the same way from where the base really is)
+                swing_to = aim_landing(at, node, d_next, side * d_next)
+                if swing_to is None:
+                    continue
+                angle = _angle(swing_from, swing_to)
+                if abs(angle) > MAX_SWING_RAD:
+                    continue
+                if not valid(at + 0.5 * SPACING_M * swing_to, swing_to):
                     continue
                 swinging = robot.other(base)
                 front_leads = (swinging == "front") == (side > 0)

@@ -13,7 +13,7 @@ import shapely
 from shapely.geometry import Polygon
 
 from planners.free_space import FreeSpace
-from planners.inspection import Drive, legs_from_route, plan_inspection
+from planners.inspection import Drive, aim_landing, legs_from_route, plan_inspection
 from planners.route import inspection_route
 from scenes.catalog import build_scene
 from scenes.flat_bars import layout
@@ -126,3 +126,20 @@ def test_a_route_with_no_length_is_refused():
 
     with pytest.raises(MotionPlanError):
         legs_from_route(np.array([[0.0, 0.0], [0.0, 0.0]]))
+
+
+def test_aimed_landing_is_where_the_span_circle_meets_the_next_centre_line():
+    # independent: shapely's intersection of the circle of the span about the base with the line
+    base = np.array([0.31, 0.0])
+    origin, direction = np.array([0.38, 0.0]), np.array([math.cos(2.5), math.sin(2.5)])
+    line = shapely.LineString([origin - 3 * direction, origin + 3 * direction])
+    circle = shapely.Point(base).buffer(SPAN, quad_segs=2048).boundary
+    crossings = np.array([p.coords[0] for p in line.intersection(circle).geoms])
+    for planned in (direction, -direction):
+        u = aim_landing(base, origin, direction, planned, SPAN)
+        assert np.isclose(np.linalg.norm(u), 1.0)
+        landing = base + SPAN * u
+        expected = crossings[np.argmin(np.linalg.norm(crossings - (base + SPAN * planned), axis=1))]
+        assert np.linalg.norm(landing - expected) < 1e-4
+    # a line farther than the span cannot be reached
+    assert aim_landing(base, base + np.array([0.0, 0.6]), np.array([1.0, 0.0]), direction) is None

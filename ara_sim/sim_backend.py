@@ -86,6 +86,9 @@ class SimBackend:
     def configure(self) -> None:
         cfg = self.config
         self.twin = Twin(self.spec, cfg.physics, cfg.low_level, cfg.magnet_law)
+        # the settled state's derived quantities (body poses, ...) brought up to its qpos, with
+        # or without a camera (which works on a scratch copy): every run starts the same way
+        mujoco.mj_kinematics(self.twin.model, self.twin.data)
         self.twin.magnets.scale = list(cfg.magnet_scale)
         if cfg.gravity_scale != 1.0:
             self.twin.model.opt.gravity[:] = np.array([0, 0, -9.81]) * cfg.gravity_scale

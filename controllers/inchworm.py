@@ -186,6 +186,7 @@ class InchwormJump:
         self._segment: tuple[np.ndarray, np.ndarray, float] | None = None
         self._progress = 0.0  # along the current segment, 0..1
         self._joint_path: list[np.ndarray] = []  # joint waypoints of a joint-space transfer
+        self._press_goal: np.ndarray | None = None  # base frame: the touch-down press's goal
         self._weak_ticks = 0
         self._clamp_force = 0.0
         self._lift_off: np.ndarray | None = None
@@ -536,6 +537,14 @@ class InchwormJump:
             foot = obs.feet[self.swing]
             if foot.gap_m <= cfg.contact_gap_m or foot.contact_force_n >= cfg.contact_force_n:
                 self._q = np.asarray(obs.joint_pos_rad, float)  # stop pushing
+                # the press turns the foot flat where it touched and pushes it `press_m` on
+                # along the face's normal; toward the planned pose instead, the press also
+                # drags the foot across the face by the landing's error (a centimetre at full
+                # stretch), the chain strains and the base foot slides
+                here = self._swing_in_base(self._q)
+                face = self._target_in_base(self.step.target).copy()
+                face[:3, 3] = here[:3, 3]
+                self._press_goal = _offset(_onto_plane(here, face), -cfg.press_m)
                 self._enter(Phase.CONFIRM, obs, "contact")
                 return self._cmd(self._q)
             if self._track(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
@@ -545,9 +554,9 @@ class InchwormJump:
             if self.confirmed(obs, self.swing):
                 self._landed(obs)
                 return self._cmd(self._q)
-            # press the sole onto the face: toward the planned touch-down pose (flat on the
-            # face) a few millimetres in, so that a foot that met the steel on one edge is
-            # turned flat instead of held tilted by the stiff servos
+            # press the sole onto the face: flat where it touched, a few millimetres in, so
+            # that a foot that met the steel on one edge is turned flat instead of held tilted
+            # by the stiff servos
             if self._elapsed(obs) > cfg.confirm_timeout_s:
                 # In contact but not held: moving again could pry the base off. Stop here with
                 # both arrays touched (the base still holds) and report.
@@ -557,8 +566,7 @@ class InchwormJump:
                 self._q = np.asarray(obs.joint_pos_rad, float)
                 self._enter(Phase.DONE, obs, self.abort_reason)
                 return self._cmd(self._q)
-            goal = _offset(self._target_in_base(self.step.target), -cfg.press_m)
-            self._q = self.ik.step(self._q, self.swing.other, goal, self.dt)
+            self._q = self.ik.step(self._q, self.swing.other, self._press_goal, self.dt)
             return self._cmd(self._q)
         if p is Phase.RETURN:
             return self._return(obs)

@@ -16,6 +16,7 @@ from controllers.arm_ik import ArmIK
 from controllers.hardware import Command, MagnetMode, Observation
 from controllers.inchworm import IKReach, InchwormJump, JumpConfig
 from planners.jump import JumpPlan, Refusal, plan_jump
+from perception.planes import RansacConfig
 from planners.surfaces import choose_target, split_base, surfaces_from_cloud
 
 HOLD = Command(magnet_modes=(MagnetMode.UNTOUCHED, MagnetMode.UNTOUCHED))
@@ -34,6 +35,10 @@ class JumpMission:
         self.seed = seed
         self.max_wait_s = max_wait_s
         self.ik = ArmIK()
+        # RANSAC inlier bands [m], tried in turn until a target turns up: a noisier depth frame
+        # spreads a plane's points beyond the tight band (its fit then fails and no plane at all
+        # is found)
+        self.ransac_bands_m = (0.005, 0.008)
         self.plan: JumpPlan | None = None
         self.refusal: Refusal | None = None
         self.jump: InchwormJump | None = None
@@ -78,10 +83,16 @@ class JumpMission:
             self.refusal = Refusal("the depth frame holds almost no points")
             return
         start = time.perf_counter()
-        surfaces = surfaces_from_cloud(points, t, seed=self.seed, intrinsics=frame.intrinsics)
+        for band_m in self.ransac_bands_m:
+            ransac = RansacConfig(distance_threshold_m=band_m, min_fraction=0.03, max_planes=4)
+            surfaces = surfaces_from_cloud(
+                points, t, seed=self.seed, intrinsics=frame.intrinsics, ransac=ransac
+            )
+            base, others = split_base(surfaces)
+            target = choose_target(others)
+            if target is not None:
+                break
         self.perception_wall_s = time.perf_counter() - start
-        base, others = split_base(surfaces)
-        target = choose_target(others)
         if target is None:
             self.refusal = Refusal("no steel surface ahead within reach height")
             return

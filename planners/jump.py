@@ -75,6 +75,7 @@ class JumpConfig:
     wall_clearance_m: float = 0.03  # the drive stops short of a rising target by this much
     blind_zone_m: float = 0.45  # ahead of the front foot the camera sees nothing this close
     assume_beyond_view_m: float = 0.8  # a surface cut off by the image edge continues this far
+    beside_shift_m: tuple[float, ...] = (0.0, 0.1, -0.1)  # the beside pair's offsets across
 
 
 # reach(swing, base_pose, swing_pose) -> bool, poses (4, 4) in the perception frame
@@ -302,34 +303,40 @@ def _plan_cross_beside(on_target, lowest: float, bases, reach: Reach, cfg: JumpC
 
     For targets whose near part is all the arm reaches: the front foot lands low on the
     target, the rear lands beside it (across the ascent), and the front steps up to the mobile
-    spacing ahead of the rear. Returns (steps, drive) or None.
+    spacing ahead of the rear. The pair may sit off the robot's mid-plane (`beside_shift_m`):
+    the camera sees a near wall's full width only ahead of it, and the rear foot, gathered
+    beside the front, crosses shortest to the wall on its own side. Returns (steps, drive) or
+    None.
     """
     side = FOOT_WIDTH_M + 0.015
-    fine = [x for x in np.arange(lowest, lowest + 0.3, 0.01) if on_target(float(x)) is not None]
-    if not fine:
-        return None
-    for s_f in np.arange(fine[0], fine[0] + 0.3, cfg.coarse_step_m):
-        front_t = on_target(float(s_f))
-        if front_t is None:
+    for y_f in cfg.beside_shift_m:
+        fine = [
+            x for x in np.arange(lowest, lowest + 0.3, 0.01) if on_target(float(x), y_f) is not None
+        ]
+        if not fine:
             continue
-        for first, rear0, d in bases:
-            if not reach("front", rear0, front_t):
+        for s_f in np.arange(fine[0], fine[0] + 0.3, cfg.coarse_step_m):
+            front_t = on_target(float(s_f), y_f)
+            if front_t is None:
                 continue
-            for s_r in (float(s_f), float(s_f) - 0.05):
-                for sy in (1, -1):
-                    rear_t = on_target(s_r, sy * side)
-                    if rear_t is None or not reach("rear", front_t, rear_t):
-                        continue
-                    final = on_target(s_r + cfg.spacing_m, sy * side)
-                    if final is None or not reach("front", rear_t, final):
-                        continue
-                    steps = (
-                        *first,
-                        Step("front", front_t, 1),
-                        Step("rear", rear_t, 1),
-                        Step("front", final, 1),
-                    )
-                    return steps, d
+            for first, rear0, d in bases:
+                if not reach("front", rear0, front_t):
+                    continue
+                for s_r in (float(s_f), float(s_f) - 0.05):
+                    for sy in (1, -1):
+                        rear_t = on_target(s_r, y_f + sy * side)
+                        if rear_t is None or not reach("rear", front_t, rear_t):
+                            continue
+                        final = on_target(s_r + cfg.spacing_m, y_f + sy * side)
+                        if final is None or not reach("front", rear_t, final):
+                            continue
+                        steps = (
+                            *first,
+                            Step("front", front_t, 1),
+                            Step("rear", rear_t, 1),
+                            Step("front", final, 1),
+                        )
+                        return steps, d
     return None
 
 

@@ -48,10 +48,14 @@ CAMERA_HZ = 5.0
 SAMPLE_M = 0.01
 SEEN_TOL_M = 0.03
 # What must stay over steel: each foot's magnet array (0.18 x 0.09 m, for its hold) and its
-# wheels (0.08 m either side of the foot's centre line), with 1 cm to spare: a 0.20 x 0.18 m box
-# per foot, wheels at the foot's centre (models/ara.xml), not the whole 0.21 x 0.19 m housing.
+# wheels (0.08 m either side of the foot's centre line, at the foot's centre: models/ara.xml),
+# not the whole 0.21 x 0.19 m housing: a 0.18 x 0.18 m box per foot, the array's length exactly
+# (along the foot the array's ends reach an edge long before the wheels do) and the wheels with
+# 1 cm to spare across. A 1 cm margin along the foot too kept the feet 2 cm short of every bar's
+# end, which on a short layout driven rear-first into its ends (inspect-l seed 0) was 1.3 % of
+# the bar length neither seen nor driven over.
 WHEEL_AND_ARRAY = Footprint(
-    foot_length_m=0.18, foot_width_m=0.16, wheel_dx_m=0.0, wheel_dy_m=0.08, margin_m=0.01
+    foot_length_m=0.16, foot_width_m=0.16, wheel_dx_m=0.0, wheel_dy_m=0.08, margin_m=0.01
 )
 
 

@@ -17,8 +17,9 @@ from scenes.catalog import build_scene
 
 # (shape, seed) runs that must inspect their whole layout; see the closing note for the sweep.
 # inspect-i seed 2 fell off a flange before the magnets levelled on the step's own contacts;
-# inspect-k seed 2 had a spurious end inside its junction and no plan
-INSPECT = [("k", 3), ("cross", 0), ("t", 0), ("i", 2), ("k", 2)]
+# inspect-k seed 2 had a spurious end inside its junction and no plan; inspect-k seed 7 pivots
+# short of a node where a diagonal ends square; inspect-l seed 0 drives into both ends rear-first
+INSPECT = [("k", 3), ("cross", 0), ("t", 0), ("i", 2), ("k", 2), ("k", 7), ("l", 0)]
 
 
 def test_every_flat_shape_has_an_inspection_scenario():

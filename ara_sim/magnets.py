@@ -78,8 +78,19 @@ class MagnetArrays:
         self.hover = [True, True]  # untouched: the twin sets these from the lift modes
         self.gap_m = [float("inf"), float("inf")]
         self.force_n = [0.0, 0.0]
+        self._pull = [0.0, 0.0]  # the pull each array's level() applies this step
 
     def update(self, data: mujoco.MjData) -> None:
+        """The whole law for the coming step, standing alone (`Twin.step` splits it around
+        `mj_step1`, which computes the coming step's contacts anyway)."""
+        if self.set_pull(data):
+            mujoco.mj_kinematics(self.model, data)
+            mujoco.mj_collision(self.model, data)
+        self.level(data)
+
+    def set_pull(self, data: mujoco.MjData) -> bool:
+        """The actuators' pull from the sensors of the step before; True if a hovering array
+        is to be levelled (`level`, on the coming step's contacts)."""
         sd = data.sensordata
         ctrl = data.ctrl
         law = self.law
@@ -106,11 +117,13 @@ class MagnetArrays:
             self.force_n[k] = f
             ctrl[self.actuator_ids[k]] = f
             level[k] = f if centred else 0.0
-        if level[0] > 0.0 or level[1] > 0.0:
-            mujoco.mj_kinematics(self.model, data)
-            mujoco.mj_collision(self.model, data)
+        self._pull = level
+        return level[0] > 0.0 or level[1] > 0.0
+
+    def level(self, data: mujoco.MjData) -> None:
+        """The levelling wrenches (`_level`) on the contacts in `data` now."""
         for k in (0, 1):
-            self._level(data, k, level[k])
+            self._level(data, k, self._pull[k])
 
     def _level(self, data: mujoco.MjData, k: int, f: float) -> None:
         """Make the actuator's pull act as the array's: `f` along its normal, no moment.

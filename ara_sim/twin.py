@@ -179,11 +179,15 @@ class Twin:
         wheels = d.ctrl[self.wheel_act]
         max_dw = ll.wheel_accel_rad_s2 * period
         d.ctrl[self.wheel_act] = wheels + np.clip(self.wheel_target - wheels, -max_dw, max_dw)
-        update = self.magnets.update
-        step = mujoco.mj_step
+        # mj_step in its two halves: the magnet law between them, on the contacts of the step
+        # it acts in (step 1 computes them; the law reads the sensors of the step before)
+        set_pull, level = self.magnets.set_pull, self.magnets.level
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         for _ in range(n):
-            update(d)
-            step(m, d)
+            set_pull(d)
+            step1(m, d)
+            level(d)
+            step2(m, d)
 
     # ----------------------------------------------------------------------------- queries
     def foot_pose(self, k: int) -> tuple[np.ndarray, np.ndarray]:

@@ -147,3 +147,33 @@ def test_faulty_runs_are_reproducible():
     assert a["climbed_m"] == b["climbed_m"]
     assert a["link"] == b["link"]
     assert np.array_equal(sorted(a["fw_acted"]), sorted(b["fw_acted"]))
+
+
+@pytest.mark.slow
+def test_firmware_twin_forgets_sequence_numbers_after_a_loss():
+    """The host restarts during a dead wire (its counters back to 0): after the watchdog trip
+    the firmware twin takes the new numbering, as the board does (`ara::HostLink`)."""
+    from controllers.serial_framing import Reject
+
+    backend = SerialTwinBackend(
+        build_fixture("wall", 0), SimConfig(seed=0), faults=WireFaults(down=((1.0, 1.4),))
+    )
+    backend.configure()
+    try:
+        backend.activate()
+        link, fw = backend.host.link, backend.firmware
+        obs = backend.read()
+        before = None
+        while obs.time_s < 2.5:
+            if before is None and obs.time_s >= 1.2:  # mid-outage: a fresh host process
+                link._seq = dict.fromkeys(link._seq, 0)
+                before = len(fw.acted)
+            backend.write(Command(magnet_modes=(MagnetMode.UNTOUCHED,) * 2))
+            obs = backend.read()
+        acted = list(fw.acted)
+        after = [seq for seq, _ in acted[before:]]
+        assert before > 40 and acted[before - 1][0] >= 40  # the old numbering had got far
+        assert after[:3] == [after[0], after[0] + 1, after[0] + 2] and after[0] < 15  # the new
+        assert len(after) > 40 and fw.decoder.rejected[Reject.SEQUENCE] == 0 and obs.link_ok
+    finally:
+        backend.close()

@@ -75,6 +75,7 @@ class JumpConfig:
     clearance_m: float = 0.07  # the transfer ends this far out along the target's normal
     via_tolerance_m: float = 0.02  # the transfer's via pose counts as passed this close
     via_grace_s: float = 2.0
+    approach_tolerance_m: float = 0.01  # the approach pose counts as reached this close, late
     cart_speed_m_s: float = 0.12
     rot_speed_rad_s: float = 0.45
     descend_speed_m_s: float = 0.03
@@ -95,6 +96,9 @@ class JumpConfig:
     surface_margin_m: float = 0.025  # a transfer's foot stays this far out of the steel
     turn_clearance_m: float = 0.12  # a foot turning to face the target does so this far off it
     feet_margin_m: float = 0.01  # a transfer's foot keeps this far from the other foot
+    search_iterations: int = 600  # joint-space path search (RRT-connect) when no via clears
+    search_step_rad: float = 0.3
+    search_resolution_rad: float = 0.05  # a leg is checked this densely
     lift_more_m: float = 0.08  # a transfer may first rise this much higher above its lift-off
 
 
@@ -321,7 +325,90 @@ class InchwormJump:
                 qs = self._via_joints(q0, vias, q1)
                 if qs is not None and self._path_clear([q0, *qs, q1]):
                     return [*qs, q1]
+        # no straight joint path clears the steel (the foot would swing through an edge):
+        # search the joint space for one (RRT-connect, seeded: the same run, the same path)
+        for q1 in ends[:2]:
+            path = self._search_path(q0, q1)
+            if path:
+                return path
         return []
+
+    def _search_path(self, q0: np.ndarray, q1: np.ndarray) -> list[np.ndarray]:
+        """Joint waypoints from q0 to q1 (q0 excluded) whose straight legs all stay clear, by
+        bidirectional RRT-connect in the joint ranges, shortcut afterwards; [] if none."""
+        cfg = self.cfg
+        base = self.swing.other
+        ends = (self.kin.swing_in_base(q, base) for q in (q0, q1))
+        need = min(cfg.surface_margin_m, *(self._surface_clearance(p) - 0.002 for p in ends))
+        if need < 0.0:
+            return []
+        lo = self.kin.range[:, 0] + 0.05
+        hi = self.kin.range[:, 1] - 0.05
+
+        def free(q: np.ndarray) -> bool:
+            pose = self.kin.swing_in_base(q, base)
+            return self._surface_clearance(pose) >= need and self._feet_apart(pose)
+
+        def leg_free(a: np.ndarray, b: np.ndarray) -> bool:
+            n = max(1, int(np.ceil(np.abs(b - a).max() / cfg.search_resolution_rad)))
+            return all(free(a + s * (b - a)) for s in np.linspace(0.0, 1.0, n + 1)[1:])
+
+        rng = np.random.default_rng(self.step_index)
+        trees = ([q0], [-1]), ([q1], [-1])
+        swapped = False  # trees[0] grows from q1
+        step = cfg.search_step_rad
+        for _ in range(cfg.search_iterations):
+            sample = rng.uniform(lo, hi)
+            (nodes_a, parent_a), (nodes_b, parent_b) = trees
+            k = int(np.argmin([np.abs(n - sample).max() for n in nodes_a]))
+            d = sample - nodes_a[k]
+            new = nodes_a[k] + d * min(1.0, step / max(float(np.abs(d).max()), 1e-9))
+            if leg_free(nodes_a[k], new):
+                nodes_a.append(new)
+                parent_a.append(k)
+                # connect the other tree toward it, a step at a time
+                j = int(np.argmin([np.abs(n - new).max() for n in nodes_b]))
+                while True:
+                    d = new - nodes_b[j]
+                    far = float(np.abs(d).max())
+                    nxt = nodes_b[j] + d * min(1.0, step / max(far, 1e-9))
+                    if not leg_free(nodes_b[j], nxt):
+                        break
+                    nodes_b.append(nxt)
+                    parent_b.append(j)
+                    j = len(nodes_b) - 1
+                    if far <= step:
+                        path = self._joined(trees)
+                        if swapped:
+                            path.reverse()
+                        return self._shortcut(path, leg_free, rng)[1:]
+            trees = trees[::-1]
+            swapped = not swapped
+        return []
+
+    @staticmethod
+    def _joined(trees) -> list[np.ndarray]:
+        """The path through the two trees just connected: root of the first, its newest node,
+        then back along the second to its root."""
+
+        def back(nodes, parent):
+            path, k = [], len(nodes) - 1
+            while k >= 0:
+                path.append(nodes[k])
+                k = parent[k]
+            return path
+
+        return list(reversed(back(*trees[0]))) + back(*trees[1])[1:]
+
+    @staticmethod
+    def _shortcut(path: list[np.ndarray], leg_free, rng, tries: int = 40) -> list[np.ndarray]:
+        for _ in range(tries):
+            if len(path) < 3:
+                break
+            i, j = sorted(rng.choice(len(path), 2, replace=False))
+            if j - i > 1 and leg_free(path[i], path[j]):
+                path = path[: i + 1] + path[j:]
+        return path
 
     def _via_candidates(self, lifted: np.ndarray, target: np.ndarray, clear: np.ndarray):
         """Via poses to try, fewest first: none; the midway pose kept off the target plane;
@@ -521,7 +608,13 @@ class InchwormJump:
                 self._abort(obs, "could not reach the transfer pose")
             return self._cmd(self._q)
         if p is Phase.APPROACH:
-            if self._track(obs):
+            reached = self._track(obs)
+            if self._elapsed(obs) >= self._segment[2] + cfg.via_grace_s:
+                # near a stretched (singular) arm the last millimetres may not come: close
+                # enough above the face is enough, the descent goes on along its normal
+                dp, dr = pose_error(self._swing_in_base(self._q), self._segment[1])
+                reached = reached or (dp < cfg.approach_tolerance_m and dr < 0.03)
+            if reached:
                 self._enter(Phase.DESCEND, obs)
                 self.modes[self.swing] = T  # array out first: it meets the steel before wheels
                 goal = _offset(self._target_in_base(self.step.target), -cfg.descend_overshoot_m)

@@ -13,11 +13,8 @@ attempting an infeasible one are failures.
 Friction is that of every contact with the steel (MuJoCo takes the larger of two geoms'
 coefficients: the steel gets the drawn value and no robot geom keeps more).
 
-On low-friction steel (mu near 0.4) the Newton solver's line search runs out of its 10
-iterations the moment a touched array presses its foot off the wheels (a stiff lift equality
-against the array's contacts, friction at the cone's edge): the step it takes then is wrong,
-the array is flung out of its lift and the robot with it, sometimes without a QACC warning.
-These worlds give the line search `LINE_SEARCH_ITERATIONS`; a converged solve is unchanged.
+Low-friction steel (mu near 0.4) is where the solver's line search most needs the room
+`run_jump` gives it (see `ara_sim.scenarios.jumps`).
 """
 
 from __future__ import annotations
@@ -31,18 +28,13 @@ from ara_sim.scenarios.jumps import fault_config, run_jump
 from scenes.catalog import build_scene
 
 
-LINE_SEARCH_ITERATIONS = 50
-
-
 def _set_friction(backend, mu: float) -> None:
     """Every robot-steel contact at friction `mu`: MuJoCo takes the larger of the two geoms'
-    coefficients, so steel gets `mu` and no robot geom keeps more than `mu`. The solver's line
-    search gets room to converge on that friction (see the module docstring)."""
+    coefficients, so steel gets `mu` and no robot geom keeps more than `mu`."""
     model = backend.twin.model
     world = model.geom_bodyid == 0
     model.geom_friction[world, 0] = mu
     model.geom_friction[~world, 0] = np.minimum(model.geom_friction[~world, 0], mu)
-    model.opt.ls_iterations = max(int(model.opt.ls_iterations), LINE_SEARCH_ITERATIONS)
 
 
 def run_random(options: RunOptions) -> dict:

@@ -7,6 +7,13 @@ target is a failure. The walk-gait fixtures (`step-down`, `step-up`, `gap`) are 
 yet: their plans are built (planners.jump) but not yet executed reliably (the side-by-side
 gather seats its foot badly: the arm is near its yaw joints' stops; see the closing note of
 issue 5). `run_jump` also runs `jump-random`'s worlds (`ara_sim.scenarios.jump_random`).
+
+A jump world's solver gets `LINE_SEARCH_ITERATIONS` for its Newton line search (the twin's
+default is 10): when a touched array presses its foot off the wheels (a stiff lift equality
+against the array's contacts, friction at the cone's edge, worst on low-friction steel) or a
+foot lands on an edge, the search ran out, the step taken was wrong and the array was flung out
+of its lift with the robot, sometimes without a QACC warning. A solve that converged within 10
+iterations is unchanged.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ from controllers.safety import Guarded
 from scenes.catalog import build_scene
 
 MAX_TIME_S = 90.0
+LINE_SEARCH_ITERATIONS = 50
 
 
 def fault_config(options: RunOptions) -> SimConfig:
@@ -109,6 +117,8 @@ def run_jump(
     spec = spec if spec is not None else build_scene(fixture, options.seed)
     backend = make_backend(options.backend, spec, config or fault_config(options))
     twin = backend.twin
+    opt = twin.model.opt
+    opt.ls_iterations = max(int(opt.ls_iterations), LINE_SEARCH_ITERATIONS)
     if prepare is not None:
         prepare(backend)
     name = name or f"jump-{fixture}"

@@ -17,7 +17,8 @@ Two gaits, chosen by the angle between the base and target planes:
   spacing. The drive stops `wall_clearance_m` short of a rising target;
 - `walk` (near-parallel surfaces: steps up or down, gaps): with level feet the arm spans at most
   0.5 m, so the feet shuffle across one at a time (separation between `min_separation_m` and the
-  reach the IK allows), landing only where a whole foot fits on steel.
+  reach the IK allows), landing only where a whole foot fits on steel. A target that runs out
+  of the image's top edge ahead is assumed to continue (as in the cross gait).
 
 Departures from the thesis: the target pose comes from the same safe area check as S_am
 (outline containment, holes included) and must also leave room for the whole robot in its
@@ -180,6 +181,13 @@ def plan_jump(
         a = _ascent(base, target)
         if target.open_direction @ a > 0.7:
             target = extended(target, a, cfg.assume_beyond_view_m)
+    elif target.open_direction is not None:
+        # a near-parallel target running out of the image's top edge ahead: its far end is
+        # not in view (the walk needs a mobile configuration's length of it), it continues
+        ahead = target.project(np.array([1.0, 0.0, 0.0])) - target.project(np.zeros(3))
+        ahead /= np.linalg.norm(ahead)
+        if target.open_direction @ ahead > 0.7:
+            target = extended(target, ahead, cfg.assume_beyond_view_m)
     if not _fits_somewhere(target, cfg):
         return Refusal("target too small: no foot placement fits on it (Algorithm 2)")
     base = known_base(base, target, cfg)
@@ -422,8 +430,12 @@ def _plan_walk(
             if rear is None or not clear(rear, front0) or not reach("rear", front0, rear):
                 continue
             steps.append(Step("rear", rear, 0))
-        for x1 in np.arange(x_near, x_near + 0.35, 0.05):
-            front1 = pose_on(1, float(x1), yf)
+        # the front lands on the robot's path, or half a foot-pair across from it: then the
+        # rear lands beside it with both feet well inside a target the camera saw narrower
+        for x1, dy in (
+            (x, dy) for dy in (0.0, side / 2, -side / 2) for x in np.arange(x_near, x_near + 0.35, 0.05)
+        ):
+            front1 = pose_on(1, float(x1), yf + dy)
             if front1 is None or not clear(front1, rear) or not reach("front", rear, front1):
                 continue
             for rear1 in _rear_options(pose_on, front1, side, cfg):
@@ -438,12 +450,15 @@ def _plan_walk(
 
 
 def _rear_options(pose_on, front: np.ndarray, side: float, cfg: JumpConfig):
+    """Rear-foot landings on the target once the front is on it: behind it, then beside it
+    (also a little ahead: where the front only just reached the target's near edge, the only
+    room beside it is farther in)."""
     xf, yf = front[0, 3], front[1, 3]
     for s_ in np.arange(cfg.spacing_m, cfg.min_separation_m - 1e-9, -0.05):
         p = pose_on(1, xf - float(s_), yf)
         if p is not None:
             yield p
-    for dx in (0.0, 0.05, 0.1):
+    for dx in (0.0, 0.05, -0.05, 0.1, -0.1):
         for sy in (1, -1):
             p = pose_on(1, xf - dx, yf + sy * side)
             if p is not None:
@@ -453,8 +468,12 @@ def _rear_options(pose_on, front: np.ndarray, side: float, cfg: JumpConfig):
 def _align(
     pose_on, reach: Reach, front: np.ndarray, rear: np.ndarray, cfg: JumpConfig
 ) -> list[Step] | None:
-    """One or two steps that end with the rear foot `spacing_m` straight behind the front."""
-    sp = cfg.spacing_m
+    """One or two steps that end with the rear foot `spacing_m` straight behind the front.
+
+    The spacing is measured along the target plane (the feet's x axes lie in it): on a
+    tilted target `spacing_m` along x would stretch the arm past its span.
+    """
+    sp = cfg.spacing_m * float(rear[0, 0])  # x across which the plane spans `spacing_m`
     xf, yf, xr, yr = front[0, 3], front[1, 3], rear[0, 3], rear[1, 3]
     if abs(xf - xr - sp) < 1e-6 and abs(yf - yr) < 1e-6:
         return []

@@ -1,0 +1,101 @@
+"""The inch-worm executor's geometry: booking a landed foot flat, and transfers clear of steel."""
+
+import numpy as np
+import pytest
+from shapely.geometry import Polygon
+
+from controllers.arm_ik import ArmIK
+from controllers.inchworm import InchwormJump, IKReach, _offset, _onto_plane
+from controllers.kinematics import Foot, home_arm
+from perception.boundary import to_plane_2d
+from planners.jump import Refusal, plan_jump
+from planners.surfaces import Surface
+
+
+def _rotation(axis, angle: float) -> np.ndarray:
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+def test_a_tilted_foot_is_booked_flat_on_its_plane():
+    plane = np.eye(4)
+    plane[:3, :3] = _rotation([0, 1, 0], -np.pi / 2)  # a wall facing -x
+    plane[:3, 3] = [0.6, 0.0, 0.3]
+    pose = np.eye(4)
+    pose[:3, :3] = _rotation([1, 1, 0], 0.05) @ plane[:3, :3]  # 3 deg off the wall's normal
+    pose[:3, 3] = [0.585, 0.02, 0.41]  # 1.5 cm off the face
+    flat = _onto_plane(pose, plane)
+    n = plane[:3, 2]
+    assert flat[:3, 2] == pytest.approx(n, abs=1e-12)
+    assert flat[:3, :3].T @ flat[:3, :3] == pytest.approx(np.eye(3), abs=1e-12)
+    # the position is the orthogonal projection: on the face at the same height and across
+    assert flat[:3, 3] == pytest.approx([0.6, 0.02, 0.41], abs=1e-12)
+    # the heading is the foot's own x axis with its normal component removed
+    x = pose[:3, 0] - (pose[:3, 0] @ n) * n
+    assert flat[:3, 0] == pytest.approx(x / np.linalg.norm(x), abs=1e-12)
+
+
+def _plate(normal, origin, corners) -> Surface:
+    n, o = np.asarray(normal, float), np.asarray(origin, float)
+    return Surface(n, o, Polygon(to_plane_2d(np.asarray(corners, float), o, n)), 1000)
+
+
+FLOOR_END_M, WALL_X_M, WALL_BOTTOM_M = 0.2, 0.5, 0.1
+
+
+@pytest.fixture(scope="module")
+def wall_plan():
+    # a floor ending 0.3 m short of a wall that starts 0.1 m up: the rear foot gathers first
+    floor = _plate(
+        [0, 0, 1],
+        [0, 0, 0],
+        [[-1, -0.4, 0], [FLOOR_END_M, -0.4, 0], [FLOOR_END_M, 0.4, 0], [-1, 0.4, 0]],
+    )
+    x, z0 = WALL_X_M, WALL_BOTTOM_M
+    wall = _plate(
+        [-1, 0, 0], [x, 0, 0.5], [[x, -0.4, z0], [x, 0.4, z0], [x, 0.4, 1.0], [x, -0.4, 1.0]]
+    )
+    ik = ArmIK()
+    plan = plan_jump(floor, wall, IKReach(ik))
+    assert not isinstance(plan, Refusal), plan
+    return plan, ik
+
+
+def _housing_points(pose: np.ndarray) -> np.ndarray:
+    """The foot housing's 8 corners (0.21 x 0.19 x 0.112 m above the sole) at `pose`."""
+    c = np.array(
+        [[sx * 0.105, sy * 0.095, h, 1.0] for sx in (-1, 1) for sy in (-1, 1) for h in (0, 0.112)]
+    )
+    return (pose @ c.T).T[:, :3]
+
+
+def test_the_first_transfer_keeps_the_foot_out_of_the_floor_and_the_wall(wall_plan):
+    plan, ik = wall_plan
+    jump = InchwormJump(plan, 0.02, ik)
+    step = plan.steps[0]
+    assert step.swing == "rear" and step.surface == 0  # the gather along the floor
+    # at the end of the drive, the rear foot lifted off the floor as the executor lifts it
+    jump.pose[Foot.FRONT][0, 3] = plan.drive_m
+    jump.pose[Foot.REAR][0, 3] = plan.drive_m - 0.5
+    lift_off = np.linalg.inv(jump.pose[Foot.FRONT]) @ jump.pose[Foot.REAR]
+    lifted = ik.reach(home_arm(), Foot.FRONT, _offset(lift_off, jump.cfg.lift_m))
+    assert lifted.reachable
+    jump._q = lifted.q
+    path = jump._plan_transfer()
+    assert path
+    # the path ends at the transfer pose: the landing pose lifted by the clearance
+    end = jump.pose[Foot.FRONT] @ jump.kin.swing_in_base(path[-1], Foot.FRONT)
+    goal = _offset(step.target, jump.cfg.clearance_m)
+    assert np.abs(end[:3, 3] - goal[:3, 3]).max() < 0.005
+    # every pose along it, densely, has the housing above the floor (where over it) and in
+    # front of the wall, checked on the exact planes rather than the perceived outlines
+    q = jump._q
+    for q_next in path:
+        for s in np.linspace(0.0, 1.0, 41):
+            pose = jump.pose[Foot.FRONT] @ jump.kin.swing_in_base(q + s * (q_next - q), Foot.FRONT)
+            pts = _housing_points(pose)
+            over_floor = pts[:, 0] <= FLOOR_END_M
+            assert np.all(pts[over_floor, 2] > 0.0)
+            assert np.all(pts[:, 0] < WALL_X_M)
+        q = q_next

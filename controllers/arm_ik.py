@@ -106,7 +106,9 @@ class ArmIK:
         # inside the limits by their margin: a joint left within it (a foot landed with a yaw
         # joint at 2.96 of its 2.97 rad) makes every QP infeasible and the arm would hold there
         margin = self.config.limit_margin_rad
-        q = np.clip(np.asarray(q, float), self.kin.range[:, 0] + margin, self.kin.range[:, 1] - margin)
+        q = np.clip(
+            np.asarray(q, float), self.kin.range[:, 0] + margin, self.kin.range[:, 1] - margin
+        )
         self.configuration.update(q)
         task = self.tasks[base]
         task.set_target(mink.SE3.from_matrix(target))

@@ -11,11 +11,16 @@ arm returns to the mobile pose.
 Adhesion counts as confirmed only when it holds for several ticks in a row (one tick at contact
 force can be the edge of a tilted foot). After touch-down the foot is pressed a few millimetres
 into the face toward its planned pose, which turns a foot that met the steel on one edge flat.
-The swinging array backs off to untouched before it is released. The carry goes through a via
-pose kept clear of the target plane (a foot turning to face a wall would otherwise sweep its
-nose through it). Driving ramps its speed up (a wheel step slips on low-friction steel). Once
-both feet are down the arm takes the joints that put both soles flat on one plane at the
-landed spacing, not the nominal home pose (the arm is then a closed chain).
+The swinging array backs off to untouched before it is released. The carry to the transfer
+pose above the target moves in joint space: the joints that land the foot are solved before it
+moves (from the current joints and the planner's seeds), and the straight joint path to them,
+through a via pose if need be, or one found by a seeded RRT-connect, is checked to keep the foot
+2.5 cm out of the known steel (base and target) and clear of the other foot; only if none is
+found does the carry track Cartesian poses through a via pose kept clear of the target plane.
+The press after touch-down turns the foot flat where it touched. A landed foot is booked flat on
+the surface it landed on. Driving ramps its speed up (a wheel step slips on low-friction
+steel). Once both feet are down the arm takes the joints that put both soles flat on one plane
+at the landed spacing, not the nominal home pose (the arm is then a closed chain).
 
 A touch-down that does not come in time aborts: the foot goes back to where it lifted off and
 clamps there; nothing else is ever released. An array that touches but does not adhere (not

@@ -433,7 +433,9 @@ def _plan_walk(
         # the front lands on the robot's path, or half a foot-pair across from it: then the
         # rear lands beside it with both feet well inside a target the camera saw narrower
         for x1, dy in (
-            (x, dy) for dy in (0.0, side / 2, -side / 2) for x in np.arange(x_near, x_near + 0.35, 0.05)
+            (x, dy)
+            for dy in (0.0, side / 2, -side / 2)
+            for x in np.arange(x_near, x_near + 0.35, 0.05)
         ):
             front1 = pose_on(1, float(x1), yf + dy)
             if front1 is None or not clear(front1, rear) or not reach("front", rear, front1):

@@ -192,3 +192,20 @@ def run_jump(
 )
 def jump_perpendicular(options: RunOptions) -> dict:
     return run_jump("perpendicular", options)
+
+
+@register("jump-step-up", "inch-worm from a slab onto one 7 cm higher, across a gap of up to 2 cm")
+def jump_step_up(options: RunOptions) -> dict:
+    return run_jump("step-up", options)
+
+
+@register("jump-step-down", "inch-worm from a slab onto one 7 cm lower, across a gap of up to 2 cm")
+def jump_step_down(options: RunOptions) -> dict:
+    return run_jump("step-down", options)
+
+
+@register(
+    "jump-gap", "inch-worm across a 12-20 cm gap between two flanges (feet side by side first)"
+)
+def jump_gap(options: RunOptions) -> dict:
+    return run_jump("gap", options)

@@ -30,3 +30,17 @@ def test_faults_complete_or_stop_safely(fault):
         mobile = modes == ["untouched", "untouched"] and all(on_steel)
         held = any(m == "touched" and s for m, s in zip(modes, on_steel, strict=True))
         assert result["reason"] and (mobile or held), result
+
+
+# one trial of each of the other jump scenarios; step-up lands on 4 of seeds 0-11 (issue 5's
+# notes: the others stop safely), so its regression guard is a seed that lands
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "name, seed", [("jump-step-down", JUMP_SEED), ("jump-gap", JUMP_SEED), ("jump-step-up", 0)]
+)
+def test_other_jumps_land_both_feet_on_the_target(name, seed):
+    result = get(name).run(RunOptions(seed=seed))
+    assert result["success"], result
+    assert result["feet_on_target"] == [True, True] and result["modes"] == ["untouched"] * 2
+    assert result["falls"] == 0 and result["safety_violations"] == 0
+    assert result["jumps_attempted"] == result["jumps_succeeded"] == 1

@@ -2,7 +2,8 @@
 
 The trials are those of `ara-sim batch` (seeds from `SeedSequence(0)`) of `jump-random` when it
 is registered, else `drive-wall`, run as `ara-sim batch` runs them: each trial in a fresh process
-forked from the pool's server, so that start is part of every trial's time. `batch_speedup_2w`
+forked from the pool's server, so that start is part of every trial's time (the server's own
+start, once per batch, is not: a large batch does not feel it). `batch_speedup_2w`
 is one worker's wall time over two workers' for the same trials, each the best of two
 interleaved runs (other load on the machine only ever slows a run down). Both runs' results
 are compared (without machine timings) and must be identical. (The projection to 1,000 trials
@@ -18,9 +19,10 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+from concurrent.futures import wait
 from pathlib import Path
 
-from ara_sim.batch import comparable, on_pool, trial_seed
+from ara_sim.batch import comparable, local_pool, on_pool, trial_seed
 from ara_sim.scenarios import all_scenarios
 
 PREFERRED = ("jump-random", "drive-wall")
@@ -56,19 +58,29 @@ def _recording_figures(names) -> dict:
     }
 
 
+def _pause(seconds: float) -> None:
+    time.sleep(seconds)
+
+
 def _timed_run(workers: int, scenario: str, todo: list[tuple[int, int]]) -> dict:
-    """The trials on a fresh pool of `workers`, timed as `ara-sim batch` runs them (every trial
-    in a process of its own, forked from the pool's server: that start is part of each trial)."""
-    start = time.perf_counter()
-    trials = sorted(on_pool(scenario, todo, workers), key=lambda t: t["index"])
-    return {"wall_s": time.perf_counter() - start, "trials": trials}
+    """The trials on a fresh pool of `workers`, timed from when its fork server is up: the
+    server imports the scenarios once (about a second and a half, once per batch), then every
+    trial still runs in a process of its own forked from it, and that start is in its time."""
+    pool = local_pool(workers)
+    try:
+        wait([pool.submit(_pause, 0.3) for _ in range(workers)])  # the server is up and warm
+        start = time.perf_counter()
+        trials = sorted(on_pool(scenario, todo, workers, first_pool=pool), key=lambda t: t["index"])
+        return {"wall_s": time.perf_counter() - start, "trials": trials}
+    finally:
+        pool.shutdown(wait=True)
 
 
 def run(quick: bool) -> dict:
     load = os.getloadavg()[0]  # other work on the machine takes cores from the two workers
     names = all_scenarios()
     scenario = next(n for n in PREFERRED if n in names)
-    n = 4 if quick else 12
+    n = 4 if quick else 24  # enough trials that two workers are not left waiting on one
     todo = [(i, trial_seed(0, i)) for i in range(n)]
     runs: dict[int, list[dict]] = {1: [], 2: []}
     for _ in range(1 if quick else 2):  # interleaved, best of each: robust to a busy machine

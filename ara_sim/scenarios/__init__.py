@@ -115,6 +115,21 @@ def session(backend, options: RunOptions, name: str):
         backend.close()
 
 
+def outcome_header(name: str, options: RunOptions, success: bool, safety, guard) -> dict:
+    """The keys every scenario's result opens with: what ran, its verdict, and what the twin's
+    safety monitor and the robot's guard saw."""
+    return {
+        "scenario": name,
+        "seed": options.seed,
+        "faults": list(options.faults),
+        "success": bool(success),
+        "falls": safety.falls,
+        "safety_violations": safety.total_violations,
+        "violations": dict(safety.violations),
+        "guard_interventions": dict(guard.violations),
+    }
+
+
 def all_scenarios() -> dict[str, Scenario]:
     """Every registered scenario: each module of this package registers its own on import."""
     for info in pkgutil.iter_modules(__path__):

@@ -28,7 +28,7 @@ import numpy as np
 
 from ara_sim.backends import make_backend
 from ara_sim.camera import structure_cloud
-from ara_sim.scenarios import RunOptions, register, session
+from ara_sim.scenarios import RunOptions, outcome_header, register, session
 from ara_sim.scenarios.jumps import fault_config
 from controllers.safety import Guarded, SafetyGuard
 from perception.cloud import PointCloud
@@ -226,14 +226,7 @@ def run_inspect(shape: str, options: RunOptions) -> dict:
     )
     rrt_ok = sum(p is not None for p in planning["rrt"])
     return {
-        "scenario": f"inspect-{shape}",
-        "seed": options.seed,
-        "faults": list(options.faults),
-        "success": bool(success),
-        "falls": safety.falls,
-        "safety_violations": safety.total_violations,
-        "violations": dict(safety.violations),
-        "guard_interventions": dict(guarded.guard.violations),
+        **outcome_header(f"inspect-{shape}", options, success, safety, guarded.guard),
         "jumps_attempted": 0,
         "jumps_succeeded": 0,
         "refused": 0,

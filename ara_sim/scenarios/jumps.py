@@ -25,7 +25,7 @@ import numpy as np
 
 from ara_sim.backends import make_backend
 from ara_sim.runner import run_loop
-from ara_sim.scenarios import RunOptions, register, session
+from ara_sim.scenarios import RunOptions, outcome_header, register, session
 from ara_sim.sim_backend import SimConfig
 from ara_sim.xtion import XtionModel
 from controllers.hardware import MagnetMode
@@ -154,14 +154,7 @@ def run_jump(
     )
     jump = mission.jump
     return {
-        "scenario": name,
-        "seed": options.seed,
-        "faults": list(options.faults),
-        "success": bool(success),
-        "falls": safety.falls,
-        "safety_violations": safety.total_violations,
-        "violations": dict(safety.violations),
-        "guard_interventions": dict(guard.violations),
+        **outcome_header(name, options, success, safety, guard),
         "jumps_attempted": int(jump is not None),
         "jumps_succeeded": int(outcome == "succeeded" and all(feet_on_target)),
         "refused": int(outcome == "refused"),

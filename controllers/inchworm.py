@@ -39,6 +39,7 @@ import shapely
 from controllers.arm_ik import ArmIK, pose_error
 from controllers.hardware import Command, MagnetMode, Observation
 from controllers.kinematics import ArmKinematics, Foot, home_arm, invert
+from controllers.reach import APPROACH_M, IK_SEEDS
 from controllers.robot import RobotGeometry
 from perception.boundary import to_plane_2d
 from planners.jump import JumpPlan, Step
@@ -76,7 +77,7 @@ class JumpConfig:
     untouch_wait_s: float = 0.3
     release_wait_s: float = 0.7
     lift_m: float = 0.06
-    approach_m: float = 0.05
+    approach_m: float = APPROACH_M
     clearance_m: float = 0.07  # the transfer ends this far out along the target's normal
     via_tolerance_m: float = 0.02  # the transfer's via pose counts as passed this close
     via_grace_s: float = 2.0
@@ -317,7 +318,7 @@ class InchwormJump:
         if self._surface_clearance(lifted) < 0.0:
             return []
         ends = []
-        for seed in (q0, *(self.ik_home + k for k in IKReach.SEEDS)):
+        for seed in (q0, *(self.ik_home + k for k in IK_SEEDS)):
             land = self.ik.reach(seed, base, target)
             if not land.reachable:
                 continue
@@ -755,43 +756,3 @@ class InchwormJump:
         self._drive_v = v
         w = v / self.geo.wheel_radius_m
         return Command(wheel_speed_rad_s=(w, w, w, w), magnet_modes=(U, U))
-
-
-class IKReach:
-    """The planner's `reach` test: can the swing foot get to a pose (and its approach) by IK?
-
-    Poses are (4, 4) in the perception frame. Several seeds are tried (the mobile pose is a
-    singular configuration for bringing the feet closer); results are cached.
-    """
-
-    SEEDS = (
-        np.zeros(6),
-        np.array([0.6, 0.0, -1.2, 1.2, 0.0, -0.6]),
-        np.array([-0.6, 0.0, 1.2, -1.2, 0.0, 0.6]),
-        np.array([0.0, 0.4, 0.0, 0.0, 0.4, 0.0]),
-        np.array([0.0, -0.4, 0.0, 0.0, -0.4, 0.0]),
-    )
-
-    def __init__(self, ik: ArmIK, approach_m: float = JumpConfig().approach_m):
-        self.ik = ik
-        self.approach_m = approach_m
-        self.home = home_arm()
-        self.calls = 0
-        geo = RobotGeometry()
-        self.pillar_m = geo.foot_height_m + 0.02 + geo.arm_offsets_m[0]  # sole to joint 1
-        self.span_m = float(sum(geo.arm_offsets_m[1:-1]))
-
-    def __call__(self, swing: str, base_pose: np.ndarray, swing_pose: np.ndarray) -> bool:
-        self.calls += 1
-        base = Foot.REAR if swing == "front" else Foot.FRONT
-        target = invert(base_pose) @ swing_pose
-        # necessary condition first: the pillar tops can be at most the span apart
-        pillar = np.array([0.0, 0.0, self.pillar_m, 1.0])
-        if np.linalg.norm((target @ pillar)[:3] - pillar[:3]) > self.span_m + 1e-3:
-            return False
-        above = _offset(target, self.approach_m)
-        for seed in self.SEEDS:
-            first = self.ik.reach(self.home + seed, base, target)
-            if first.reachable and self.ik.reach(first.q, base, above).reachable:
-                return True
-        return False

@@ -14,7 +14,8 @@ import numpy as np
 
 from controllers.arm_ik import ArmIK
 from controllers.hardware import Command, MagnetMode, Observation
-from controllers.inchworm import IKReach, InchwormJump, JumpConfig
+from controllers.inchworm import InchwormJump, JumpConfig
+from controllers.reach import IKReach
 from perception.planes import RansacConfig
 from planners.jump import JumpPlan, Refusal, plan_jump
 from planners.surfaces import choose_target, split_base, surfaces_from_cloud

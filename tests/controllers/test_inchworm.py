@@ -5,8 +5,9 @@ import pytest
 from shapely.geometry import Polygon
 
 from controllers.arm_ik import ArmIK
-from controllers.inchworm import IKReach, InchwormJump, _offset, _onto_plane
+from controllers.inchworm import InchwormJump, _offset, _onto_plane
 from controllers.kinematics import Foot, home_arm
+from controllers.reach import IKReach
 from perception.boundary import to_plane_2d
 from planners.jump import Refusal, plan_jump
 from planners.surfaces import Surface

@@ -5,7 +5,7 @@ import pytest
 from shapely.geometry import box
 
 from controllers.arm_ik import ArmIK
-from controllers.inchworm import IKReach
+from controllers.reach import IKReach
 from perception.boundary import to_plane_2d
 from planners.jump import Refusal, plan_jump
 from planners.surfaces import Surface

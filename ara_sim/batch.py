@@ -27,6 +27,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, replace
+from functools import partial
 from multiprocessing import get_context
 
 import numpy as np
@@ -181,8 +182,29 @@ def _count(value) -> float:
 
 
 # ------------------------------------------------------------------------- engines
-def _warm_worker() -> None:
-    """Pool initializer: import the scenarios (a no-op when the fork server preloaded them)."""
+# libraries that start threads of their own, and the variable each reads at start: Mesa's
+# llvmpipe (the software renderer behind EGL/OSMesa) makes one render thread per core, OpenBLAS
+# and OpenMP one compute thread per core
+THREAD_VARIABLES = ("LP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def thread_budget(workers: int, cores: int | None = None) -> int:
+    """Threads each of `workers` trial processes may use: its share of the cores, at least one
+    (two workers on two cores, each rendering on two threads, would fight for the cores)."""
+    return max(1, (cores or os.cpu_count() or 1) // max(1, workers))
+
+
+def _warm_worker(threads: int | None = None) -> None:
+    """Pool initializer: keep the trial's libraries to `threads` threads (set before any of them
+    starts its threads: the renderer starts with the trial's GL context, BLAS's pool is resized
+    through threadpoolctl), and import the scenarios (a no-op when the fork server preloaded
+    them)."""
+    if threads is not None:
+        for name in THREAD_VARIABLES:
+            os.environ[name] = str(threads)
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(threads)
     from ara_sim.scenarios import all_scenarios
 
     all_scenarios()
@@ -196,8 +218,11 @@ def _scenario_modules() -> list[str]:
     ]
 
 
-def local_pool(workers: int, initializer: Callable[[], None] = _warm_worker) -> ProcessPoolExecutor:
-    """A pool of `workers` processes, each running one trial and then replaced.
+def local_pool(
+    workers: int, initializer: Callable[[], None] | None = None, threads: int | None = None
+) -> ProcessPoolExecutor:
+    """A pool of `workers` processes, each running one trial and then replaced, each on at most
+    `threads` threads (default: its share of the cores, `thread_budget`).
 
     A trial must not see what an earlier trial left in its process (OMPL seeds one process-wide
     generator at the first plan; caches; MuJoCo's warning counters), or its result would depend
@@ -209,6 +234,8 @@ def local_pool(workers: int, initializer: Callable[[], None] = _warm_worker) -> 
         ctx.set_forkserver_preload(_scenario_modules())
     else:
         ctx = get_context("spawn")
+    if initializer is None:
+        initializer = partial(_warm_worker, threads or thread_budget(workers))
     return ProcessPoolExecutor(
         max_workers=workers, mp_context=ctx, initializer=initializer, max_tasks_per_child=1
     )
@@ -282,8 +309,8 @@ def run_trial_fresh(
 ) -> dict:
     """`run_trial` in a fresh child process of this one, for engines that reuse their workers
     (Ray): the same isolation as the local pool, and a crash is exactly this trial's."""
-    if not _CHILDREN:
-        _CHILDREN.append(local_pool(1))
+    if not _CHILDREN:  # a Ray task holds one CPU: its trial keeps to one thread
+        _CHILDREN.append(local_pool(1, threads=1))
     try:
         return _CHILDREN[0].submit(run_trial, scenario, index, seed, backend, faults).result()
     except BrokenProcessPool:

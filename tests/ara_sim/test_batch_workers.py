@@ -7,7 +7,7 @@ imports little: each fresh worker process imports it again.
 import os
 from functools import partial
 
-from ara_sim.batch import local_pool, on_pool
+from ara_sim.batch import local_pool, on_pool, thread_budget
 from ara_sim.scenarios import register
 
 CRASH_SEED = 12
@@ -49,3 +49,24 @@ def test_a_trial_whose_worker_dies_is_one_failed_trial():
     assert [(t["index"], t["seed"]) for t in failed] == [(2, CRASH_SEED)]
     assert "worker process died" in failed[0]["failure_reason"]
     assert all(t["seed_seen"] == t["seed"] for t in trials if t["success"])
+
+
+def _threads_seen() -> dict:
+    from threadpoolctl import threadpool_info
+
+    return {
+        "lp": os.environ.get("LP_NUM_THREADS"),
+        "blas": sorted({lib["num_threads"] for lib in threadpool_info()}),
+    }
+
+
+def test_each_worker_keeps_to_its_share_of_the_cores():
+    assert [thread_budget(w, cores=2) for w in (1, 2, 3, 8)] == [2, 1, 1, 1]
+    assert thread_budget(2, cores=8) == 4
+    pool = local_pool(2, threads=1)
+    try:
+        seen = [pool.submit(_threads_seen).result() for _ in range(2)]
+    finally:
+        pool.shutdown(wait=True)
+    assert all(s["lp"] == "1" for s in seen)
+    assert all(s["blas"] == [1] for s in seen)  # numpy's BLAS (and any OpenMP) on one thread

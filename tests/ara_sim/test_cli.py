@@ -126,6 +126,11 @@ def test_record_into_a_file_that_is_a_directory(tmp_path):
 
 
 def test_link_check_on_a_missing_port_is_one_line():
-    proc = cli("link-check", "--arduino", "/dev/ara-sim-no-such-port", "--dynamixel",
-               "/dev/ara-sim-no-such-bus")
+    proc = cli(
+        "link-check",
+        "--arduino",
+        "/dev/ara-sim-no-such-port",
+        "--dynamixel",
+        "/dev/ara-sim-no-such-bus",
+    )
     assert_one_line_error(proc)

@@ -36,13 +36,18 @@ def matches_truth(seg, truth, xy: np.ndarray) -> tuple[bool, str]:
     bars = [c for c in seg.clusters if c.kind == "bar"]
     crosses = [c for c in seg.clusters if c.kind == "cross"]
     if len(bars) != len(truth.bars) or len(crosses) != len(truth.cross_areas):
-        return False, (f"{len(bars)} bars / {len(crosses)} crosses, truth "
-                       f"{len(truth.bars)} / {len(truth.cross_areas)}")
+        return False, (
+            f"{len(bars)} bars / {len(crosses)} crosses, truth "
+            f"{len(truth.bars)} / {len(truth.cross_areas)}"
+        )
     labels = np.asarray(seg.labels)
     w_max = max(b.width for b in truth.bars)
     cross_polys = [Polygon(c.outline) for c in truth.cross_areas]
-    cross_zone = shapely.union_all([p.buffer(0.5 * w_max) for p in cross_polys]) \
-        if cross_polys else Polygon()
+    cross_zone = (
+        shapely.union_all([p.buffer(0.5 * w_max) for p in cross_polys])
+        if cross_polys
+        else Polygon()
+    )
     regions = [Polygon(b.region) for b in truth.bars]
     overlap = np.zeros((len(bars), len(regions)))
     for i, c in enumerate(bars):

@@ -66,8 +66,9 @@ def render(
     fx = FX_640 * width / 640.0
     fy = fx
     u, v = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
-    d_c = np.stack([(u.ravel() - width / 2) / fx, (v.ravel() - height / 2) / fy,
-                    np.ones(u.size)], axis=1)
+    d_c = np.stack(
+        [(u.ravel() - width / 2) / fx, (v.ravel() - height / 2) / fy, np.ones(u.size)], axis=1
+    )
     R, o = T_cam[:3, :3], T_cam[:3, 3]
     d_b = d_c @ R.T
     best = np.full(u.size, np.inf)
@@ -83,7 +84,8 @@ def render(
         if noise and edge_dropout_m > 0:
             edge = np.zeros(u.size, dtype=bool)
             edge[inside] = shapely.dwithin(
-                s.polygon.boundary, shapely.points(hit[inside, :2]), edge_dropout_m)
+                s.polygon.boundary, shapely.points(hit[inside, :2]), edge_dropout_m
+            )
             near_edge = np.where(inside, edge, near_edge)
     valid = np.isfinite(best)
     if noise:
@@ -92,8 +94,9 @@ def render(
     depth = best[valid]
     rays = d_c[valid]
     if noise:
-        depth = quantise_depth(depth + rng.normal(0, 1, depth.size) * axial_sigma_m(depth),
-                               fx * 640.0 / width)
+        depth = quantise_depth(
+            depth + rng.normal(0, 1, depth.size) * axial_sigma_m(depth), fx * 640.0 / width
+        )
     pts = rays * depth[:, None]
     if noise:
         pts[:, :2] += rng.normal(0, 0.3e-3, (len(pts), 2))
@@ -137,7 +140,8 @@ def _near_edge(polygon: Polygon, xy: np.ndarray, dist_m: float) -> np.ndarray:
     return out
 
 
-def structure_xy(polygon: Polygon, rng: np.random.Generator, spacing_m: float = 0.025,
-                 noise: bool = True) -> np.ndarray:
+def structure_xy(
+    polygon: Polygon, rng: np.random.Generator, spacing_m: float = 0.025, noise: bool = True
+) -> np.ndarray:
     """A downsampled structure cloud projected to the xy plane (N, 2)."""
     return sample_polygon(polygon, 0.0, rng, spacing_m, noise, edge_dropout_m=0.01)[:, :2]

@@ -98,8 +98,9 @@ def test_thesis_check_accepts_points_over_a_hole():
     holed = shapely.Point(0, 0).buffer(0.4).difference(shapely.Point(0, 0).buffer(0.03))
     res = find_foot_placement(holed, ring, np.zeros(2))
     assert res.available
-    rect = shapely.polygons(foot_rectangles(res.placement.centre_xy[None],
-                                            np.array([res.placement.yaw_rad]), W, L))[0]
+    rect = shapely.polygons(
+        foot_rectangles(res.placement.centre_xy[None], np.array([res.placement.yaw_rad]), W, L)
+    )[0]
     assert holed.contains(rect)
 
 

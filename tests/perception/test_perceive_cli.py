@@ -40,15 +40,21 @@ def _run(*args: str, cwd=None) -> subprocess.CompletedProcess:
 
 def test_console_script_exit_codes(tmp_path):
     """The real process: exit 2 and one line on a bad file, exit 0 on a good one."""
-    bad = subprocess.run([sys.executable, "-m", "ara_sim.cli", "perceive",
-                          str(tmp_path / "none.ply"), "--json"],
-                         capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        [sys.executable, "-m", "ara_sim.cli", "perceive", str(tmp_path / "none.ply"), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert bad.returncode == 2 and bad.stdout == "" and bad.stderr.count("\n") == 1
     pts = sample_polygon(box(0, -0.3, 1.0, 0.3), 0.0, np.random.default_rng(0), spacing_m=0.01)
     save_cloud(PointCloud(pts, "robot"), tmp_path / "plate.npy")
-    good = subprocess.run([sys.executable, "-m", "ara_sim.cli", "perceive",
-                           str(tmp_path / "plate.npy"), "--json"],
-                          capture_output=True, text=True, timeout=120)
+    good = subprocess.run(
+        [sys.executable, "-m", "ara_sim.cli", "perceive", str(tmp_path / "plate.npy"), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert good.returncode == 0, good.stderr
     assert json.loads(good.stdout)["switch"]["plane_available"]
 
@@ -97,8 +103,14 @@ def test_camera_frame_with_transform(tmp_path):
     pts = render([Surface(box(-0.5, -0.3, 1.5, 0.3), -0.07)], T, np.random.default_rng(0))
     save_cloud(PointCloud(pts), tmp_path / "f.pcd")
     np.save(tmp_path / "T.npy", T)
-    res = _run(str(tmp_path / "f.pcd"), "--frame", "camera", "--camera-to-base",
-               str(tmp_path / "T.npy"), "--json")
+    res = _run(
+        str(tmp_path / "f.pcd"),
+        "--frame",
+        "camera",
+        "--camera-to-base",
+        str(tmp_path / "T.npy"),
+        "--json",
+    )
     assert res.returncode == 0, res.stderr
     sw = json.loads(res.stdout)["switch"]
     assert not sw["height_ok"] and not sw["S"] and abs(sw["plane_height_m"] + 0.07) < 0.005
@@ -142,9 +154,16 @@ def test_bad_input_one_line_exit_2_no_output(tmp_path):
         assert sorted(p.name for p in tmp_path.iterdir()) == before, name
 
 
-@pytest.mark.parametrize("args", [["--foot", "0", "0.2"], ["--foot", "-1", "1"],
-                                  ["--frame", "world"], ["--seed", "-3"],
-                                  ["--start", "99999"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--foot", "0", "0.2"],
+        ["--foot", "-1", "1"],
+        ["--frame", "world"],
+        ["--seed", "-3"],
+        ["--start", "99999"],
+    ],
+)
 def test_bad_options(structure_file, args):
     path, _ = structure_file
     res = _run(str(path), "--json", *args)

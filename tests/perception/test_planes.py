@@ -12,8 +12,9 @@ from tests.perception.synthetic import Surface, camera_to_base, render
 
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.degrees(np.arccos(np.clip(abs(a @ b) / np.linalg.norm(a) / np.linalg.norm(b),
-                                              -1, 1))))
+    return float(
+        np.degrees(np.arccos(np.clip(abs(a @ b) / np.linalg.norm(a) / np.linalg.norm(b), -1, 1)))
+    )
 
 
 def _truth_in_camera(T: np.ndarray, z0: float) -> tuple[np.ndarray, float]:
@@ -47,8 +48,9 @@ def _small_roll(angle: float) -> np.ndarray:
 def test_two_plates_found_in_turn():
     rng = np.random.default_rng(5)
     T = camera_to_base(height_m=0.5, pitch_deg=50)
-    pts = render([Surface(box(0.2, -1, 0.55, 1), 0.0), Surface(box(0.55, -1, 1.5, 1), -0.07)], T,
-                 rng)
+    pts = render(
+        [Surface(box(0.2, -1, 0.55, 1), 0.0), Surface(box(0.55, -1, 1.5, 1), -0.07)], T, rng
+    )
     planes = detect_planes(pts, seed=1, up=T[:3, :3].T @ np.array([0, 0, 1.0]))
     assert len(planes) >= 2
     heights = sorted(-(p.offset_m - p.normal @ (T[:3, :3].T @ -T[:3, 3])) for p in planes[:2])
@@ -62,7 +64,8 @@ def test_no_plane_in_clutter(seed):
     rng = np.random.default_rng(seed)
     pts = rng.uniform(-0.3, 0.3, (6000, 3))
     blobs = rng.normal(0, 0.03, (2000, 3)) + rng.uniform(-0.2, 0.2, (2000 // 200, 3)).repeat(
-        200, axis=0)
+        200, axis=0
+    )
     assert detect_planes(np.vstack([pts, blobs]), seed=seed) == []
 
 
@@ -97,8 +100,10 @@ def test_lsq_fit_exact():
     assert abs(abs(offset) - 0.4) < 1e-9
 
 
-@pytest.mark.parametrize("bad", [np.zeros((2, 3)), np.zeros((0, 3)),
-                                 np.c_[np.arange(5.0), np.arange(5.0), np.arange(5.0)]])
+@pytest.mark.parametrize(
+    "bad",
+    [np.zeros((2, 3)), np.zeros((0, 3)), np.c_[np.arange(5.0), np.arange(5.0), np.arange(5.0)]],
+)
 def test_lsq_fit_rejects_degenerate(bad):
     with pytest.raises(InputError):
         fit_plane_lsq(bad)

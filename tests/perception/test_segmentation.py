@@ -73,8 +73,17 @@ def test_ratio_of_eq_4_1():
     assert ratio_r(np.array([2, 1, 1])) > ratio_r(np.array([3, 3, 1, 1, 1, 1, 1]))
 
 
-@pytest.mark.parametrize("bad", [np.zeros((2, 2)), np.zeros((10, 3)), np.full((20, 2), np.nan),
-                                 np.c_[np.arange(20.0), np.arange(20.0)], "xy", np.zeros(6)])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.zeros((2, 2)),
+        np.zeros((10, 3)),
+        np.full((20, 2), np.nan),
+        np.c_[np.arange(20.0), np.arange(20.0)],
+        "xy",
+        np.zeros(6),
+    ],
+)
 def test_bad_inputs(bad):
     with pytest.raises(InputError):
         segment(bad)

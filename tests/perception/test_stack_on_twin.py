@@ -79,8 +79,9 @@ def test_flat_bars_ahead_keep_mobile_mode(shape):
     R = np.array([[c, -s], [s, c]])
     pos = R @ d.foot_pose.position[:2] + np.asarray(truth.spawn["pos"][:2])
     ex = R @ d.foot_pose.orientation[:2, 0]
-    rect = shapely.polygons(foot_rectangles(pos[None], np.array([np.arctan2(ex[1], ex[0])]),
-                                            0.19, 0.21))[0]
+    rect = shapely.polygons(
+        foot_rectangles(pos[None], np.array([np.arctan2(ex[1], ex[0])]), 0.19, 0.21)
+    )[0]
     steel = Polygon([p[:2] for p in truth.steel_surfaces[0].outline])
     assert steel.buffer(0.01).contains(rect)
     assert abs(d.plane_height_m) < 0.015

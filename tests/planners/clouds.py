@@ -69,6 +69,8 @@ def exact_pose_valid(outline, fp: Footprint, pose) -> bool:
     hx, hy = fp.half_extents
     parts = [box(cx - hx, -hy, cx + hx, hy) for cx, _ in fp.foot_centres]
     parts += [shapely.Point(w) for w in fp.wheels]
-    placed = [affinity.translate(affinity.rotate(p, yaw, origin=(0, 0), use_radians=True), x, y)
-              for p in parts]
+    placed = [
+        affinity.translate(affinity.rotate(p, yaw, origin=(0, 0), use_radians=True), x, y)
+        for p in parts
+    ]
     return all(outline.buffer(1e-7).covers(p) for p in placed)

@@ -17,8 +17,9 @@ from tests.planners.clouds import exact_pose_valid
 def truth_polygons(shape: str, seed: int):
     _, truth = layout(shape, seed)
     outline = Polygon(np.asarray(truth.steel_surfaces[0].outline)[:, :2])
-    regions = [Polygon(b.region) for b in truth.bars] + [Polygon(c.outline)
-                                                         for c in truth.cross_areas]
+    regions = [Polygon(b.region) for b in truth.bars] + [
+        Polygon(c.outline) for c in truth.cross_areas
+    ]
     return outline, regions
 
 

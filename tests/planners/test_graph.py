@@ -89,10 +89,18 @@ def junction_clusters(shape: str, seed: int):
         p0, p1 = np.asarray(b.p0)[:2], np.asarray(b.p1)[:2]
         t = np.clip((xy - p0) @ (p1 - p0) / np.dot(p1 - p0, p1 - p0), 0, 1)
         to_axis.append(np.linalg.norm(xy - (p0 + t[:, None] * (p1 - p0)), axis=1))
-    label = np.where(in_cross, np.argmin(to_centre, axis=1),
-                     len(centres) + np.argmin(np.array(to_axis), axis=0))
-    clusters = [TruthCluster(int(k), "cross" if k < len(centres) else "bar", xy[label == k],
-                             xy[label == k].mean(axis=0)) for k in np.unique(label)]
+    label = np.where(
+        in_cross, np.argmin(to_centre, axis=1), len(centres) + np.argmin(np.array(to_axis), axis=0)
+    )
+    clusters = [
+        TruthCluster(
+            int(k),
+            "cross" if k < len(centres) else "bar",
+            xy[label == k],
+            xy[label == k].mean(axis=0),
+        )
+        for k in np.unique(label)
+    ]
     return truth, steel, clusters
 
 
@@ -114,8 +122,9 @@ def test_bar_split_in_two_keeps_its_border():
     steel = box(0.0, 0.0, 1.2, 0.2)
     xy = sample_polygon(steel, 3000, np.random.default_rng(0))
     left = xy[:, 0] < 0.6
-    clusters = [TruthCluster(k, "bar", xy[m], xy[m].mean(axis=0))
-                for k, m in enumerate((left, ~left))]
+    clusters = [
+        TruthCluster(k, "bar", xy[m], xy[m].mean(axis=0)) for k, m in enumerate((left, ~left))
+    ]
     graph = build_graph(clusters, steel)
     borders = [d for _, d in graph.graph.nodes(data=True) if d["kind"] == "border"]
     assert [d["clusters"] for d in borders] == [(0, 1)]

@@ -5,8 +5,17 @@ from __future__ import annotations
 import subprocess
 import sys
 
-MODULES = ("errors", "edge_list", "tjoin", "euler", "route", "footprint", "free_space", "graph",
-           "rrt")
+MODULES = (
+    "errors",
+    "edge_list",
+    "tjoin",
+    "euler",
+    "route",
+    "footprint",
+    "free_space",
+    "graph",
+    "rrt",
+)
 FORBIDDEN = ("ara_sim", "scenes", "dm_control", "rerun", "trimesh", "mujoco")
 
 

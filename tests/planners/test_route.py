@@ -14,16 +14,29 @@ from planners.route import inspection_route
 from tests.planners.walks import brute_force_length, check_walk
 
 SETTINGS = settings(derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-COUNTER_EXAMPLE = [(0, 4, 5), (0, 6, 8), (0, 7, 1), (1, 2, 4), (1, 3, 2), (1, 4, 10), (1, 5, 6),
-                   (3, 4, 1), (3, 5, 9), (3, 6, 1), (3, 7, 1), (6, 7, 1)]
+COUNTER_EXAMPLE = [
+    (0, 4, 5),
+    (0, 6, 8),
+    (0, 7, 1),
+    (1, 2, 4),
+    (1, 3, 2),
+    (1, 4, 10),
+    (1, 5, 6),
+    (3, 4, 1),
+    (3, 5, 9),
+    (3, 6, 1),
+    (3, 7, 1),
+    (6, 7, 1),
+]
 
 
 @st.composite
 def multigraphs(draw, max_nodes=8, max_members=10, max_weight=20):
     """Connected multigraphs: a random spanning tree plus random (possibly parallel) members."""
     n = draw(st.integers(2, max_nodes))
-    members = [(i, draw(st.integers(0, i - 1)), draw(st.integers(1, max_weight)))
-               for i in range(1, n)]
+    members = [
+        (i, draw(st.integers(0, i - 1)), draw(st.integers(1, max_weight))) for i in range(1, n)
+    ]
     extra = draw(st.integers(0, max(0, max_members - len(members))))
     for _ in range(extra):
         a = draw(st.integers(0, n - 1))

@@ -51,8 +51,9 @@ def test_plans_around_a_hole(planner):
     params = RRTParams(planner=planner, time_limit_s=5.0)
     path = plan_path(fs, (0.5, 0.6, 0.0), (2.5, 0.6, 0.0), params)
     assert path is not None and path.planner == planner
-    assert np.allclose(path.poses[0], [0.5, 0.6, 0.0]) and np.allclose(path.poses[-1],
-                                                                      [2.5, 0.6, 0.0])
+    assert np.allclose(path.poses[0], [0.5, 0.6, 0.0]) and np.allclose(
+        path.poses[-1], [2.5, 0.6, 0.0]
+    )
     fp = Footprint()
     assert all(exact_pose_valid(plate, fp, q) for q in path.poses)
     steps = np.linalg.norm(np.diff(path.poses[:, :2], axis=0), axis=1)
@@ -62,8 +63,9 @@ def test_plans_around_a_hole(planner):
 def test_member_poses_keep_the_footprint_on_the_bar():
     bar = box(0, -0.15, 1.0, 0.15)
     start, goal = member_poses(FreeSpace(bar), (0.0, 0.0), (1.0, 0.0))
-    assert start[0] == pytest.approx(0.355, abs=0.011) and goal[0] == pytest.approx(0.645,
-                                                                                     abs=0.011)
+    assert start[0] == pytest.approx(0.355, abs=0.011) and goal[0] == pytest.approx(
+        0.645, abs=0.011
+    )
     short = box(0, -0.15, 0.72, 0.15)
     start, goal = member_poses(FreeSpace(short), (0.0, 0.0), (0.72, 0.0))
     assert plan_member(FreeSpace(short), (0.0, 0.0), (0.72, 0.0)) is not None

@@ -6,6 +6,18 @@ foot with respect to the rear foot when the rear foot is the base. A `PostureTas
 mobile pose regularises the redundancy; `ConfigurationLimit` and `VelocityLimit` (0.5 rad/s,
 the servos' speed) bound every step; the QP is solved by daqp. `reach()` runs the same IK to
 convergence offline: the feasibility test done before any magnet changes.
+
+Offline the only limits are the joint ranges and a step of at most `reach_step_rad` per joint,
+so each iteration's QP is a 6-variable quadratic with box bounds: `reach()` assembles it from
+the same mink tasks (the H and c `mink.solve_ik` would build) and solves it with `box_qp`, an
+exact active-set method, without qpsolvers' overhead per iteration. Departures from running
+`step()` to convergence, each measured on poses of random joint vectors and on every reach
+query of 40 `jump-random` trials: the step bound (full Gauss-Newton steps of up to 4 rad
+wandered across branches on stretched targets; bounded, more of the poses are found), a seed
+given up once its error has not improved for `reach_stall_iterations` (a failing seed used to
+run all 120 iterations: about 9 in 10 of the offline iterations), and the best iterate returned
+rather than the last (a stalled arm hovering at the tolerance was in or out by the iteration
+the budget ended on).
 """
 
 from __future__ import annotations
@@ -16,7 +28,7 @@ from dataclasses import dataclass
 import mink
 import numpy as np
 
-from controllers.kinematics import JOINTS, ArmKinematics, Foot, home_arm
+from controllers.kinematics import JOINTS, ArmKinematics, Foot, home_arm, invert
 
 
 @dataclass(frozen=True)
@@ -29,6 +41,8 @@ class IKConfig:
     max_speed_rad_s: float = 0.5
     limit_margin_rad: float = 0.02
     solver: str = "daqp"
+    reach_step_rad: float = 0.5  # reach(): at most this per joint and iteration
+    reach_stall_iterations: int = 12  # reach(): a seed ends after this many without 1 % better
 
 
 @dataclass(frozen=True)
@@ -44,6 +58,56 @@ def pose_error(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     dp = float(np.linalg.norm(a[:3, 3] - b[:3, 3]))
     cos = (np.trace(a[:3, :3].T @ b[:3, :3]) - 1.0) / 2.0
     return dp, float(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def box_qp(
+    H: np.ndarray, c: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_iterations: int = 50
+) -> np.ndarray:
+    """argmin of 1/2 x^T H x + c^T x subject to lower <= x <= upper, shape (n,).
+
+    H (n, n) symmetric positive definite, lower <= upper. A primal active-set method on the
+    bounds (Nocedal & Wright, Algorithm 16.3), started from the unconstrained minimum clipped
+    into the box with the clipped coordinates held at their bounds: each iteration minimises
+    over the free coordinates, stops at the first bound in the way and holds it, or, at the
+    minimum of the face, releases the held bound whose multiplier has the wrong sign. Exact
+    up to rounding; with six variables it ends within a few iterations (the cap only guards
+    against cycling on degenerate faces, and what it returns is still inside the box).
+    """
+    x = np.linalg.solve(H, -c)
+    side = np.where(x < lower, -1, np.where(x > upper, 1, 0))  # held at lower / upper bound
+    x = np.clip(x, lower, upper)
+    if not side.any():
+        return x
+    for _ in range(max_iterations):
+        free = side == 0
+        g = H @ x + c
+        p = np.zeros_like(x)
+        if free.any():
+            p[free] = np.linalg.solve(H[np.ix_(free, free)], -g[free])
+        alpha, block = 1.0, -1
+        for i in np.flatnonzero(free):
+            if p[i] < 0.0 and x[i] + p[i] < lower[i]:
+                t, bound = (lower[i] - x[i]) / p[i], -1
+            elif p[i] > 0.0 and x[i] + p[i] > upper[i]:
+                t, bound = (upper[i] - x[i]) / p[i], 1
+            else:
+                continue
+            if t < alpha:
+                alpha, block, block_side = t, i, bound
+        x = x + alpha * p
+        if block >= 0:
+            side[block] = block_side
+            x[block] = lower[block] if block_side < 0 else upper[block]
+            continue
+        # the minimum on this face: a held bound may go if the objective pulls off it
+        g = H @ x + c
+        pull = -g * side  # > 0: the gradient pushes into the bound (its multiplier)
+        pull[side == 0] = np.inf
+        k = int(np.argmin(pull))
+        if pull[k] >= -1e-12 * max(1.0, float(np.abs(g).max())):
+            break
+        side[k] = 0
+    return np.clip(x, lower, upper)
 
 
 class ArmIK:
@@ -85,6 +149,8 @@ class ArmIK:
             mink.VelocityLimit(model, {j: cfg.max_speed_rad_s for j in JOINTS}),
         ]
         self._offline_limits = [position_limit]
+        self._qp_damping = 1e-12  # mink.solve_ik's default damping on the diagonal
+        self._rear_body = model.body(Foot.REAR.body).id
         self.failures = 0  # ticks on which the QP had no solution (the arm held still)
         self.tick_ms: list[float] = []  # wall time of each control-tick step (reach() excluded)
 
@@ -134,13 +200,58 @@ class ArmIK:
         tolerance_m: float = 0.004,
         tolerance_rad: float = 0.03,
     ) -> ReachResult:
-        """Run the IK to convergence from q0; reachable if it ends within the tolerances."""
-        q = np.asarray(q0, float).copy()
-        for _ in range(iterations):  # offline: no speed limit, only the joint ranges
-            q = self.step(q, base, target, 0.1, limits=self._offline_limits)
-            dp, dr = pose_error(self.kin.swing_in_base(q, base), target)
-            if dp < tolerance_m * 0.25 and dr < tolerance_rad * 0.25:
+        """Run the IK to convergence from q0; reachable if it gets within the tolerances.
+
+        Iterates until within a quarter of the tolerances, `iterations` are spent, or the
+        error (the larger of its position and angle parts, each over its tolerance) has not
+        improved by 1 % for `reach_stall_iterations`; the result is the best iterate.
+        """
+        cfg = self.config
+        margin = cfg.limit_margin_rad
+        q = np.clip(
+            np.asarray(q0, float), self.kin.range[:, 0] + margin, self.kin.range[:, 1] - margin
+        )
+        task = self.tasks[base]
+        task.set_target(mink.SE3.from_matrix(target))
+        best_q, best, best_score, best_k = q, (np.inf, np.inf), np.inf, 0
+        for k in range(iterations + 1):
+            self.configuration.update(q)
+            dp, dr = pose_error(self._swing_in_base(base), target)
+            score = max(dp / tolerance_m, dr / tolerance_rad)
+            if score < best_score:
+                if score < 0.99 * best_score:
+                    best_k = k
+                best_q, best, best_score = q, (dp, dr), score
+            if score < 0.25 or k == iterations or k - best_k >= cfg.reach_stall_iterations:
                 break
-        dp, dr = pose_error(self.kin.swing_in_base(q, base), target)
-        ok = dp < tolerance_m and dr < tolerance_rad and self.kin.within_limits(q)
-        return ReachResult(bool(ok), q, dp, dr)
+            q = q + self._offline_step(q, task)
+        dp, dr = best
+        ok = dp < tolerance_m and dr < tolerance_rad and self.kin.within_limits(best_q)
+        return ReachResult(bool(ok), best_q, dp, dr)
+
+    def _offline_step(self, q: np.ndarray, task) -> np.ndarray:
+        """The joint displacement (6,) of one offline iteration from q (the configuration
+        already at q): mink's QP for [task, posture] within the joint ranges, solved exactly."""
+        weighted, errors, mu = [], [], 0.0
+        for t in (task, self.posture):
+            w, e, m = t.compute_qp_residual(self.configuration)
+            weighted.append(w)
+            errors.append(e)
+            mu += m
+        W = np.vstack(weighted)
+        H = W.T @ W
+        H.flat[:: H.shape[0] + 1] += self._qp_damping + mu
+        c = -(np.concatenate(errors) @ W)
+        limit, r = self._offline_limits[0], self.config.reach_step_rad
+        lower = np.maximum(limit.gain * (limit.lower - q), -r)
+        upper = np.minimum(limit.gain * (limit.upper - q), r)
+        return box_qp(H, c, lower, upper)
+
+    def _swing_in_base(self, base: Foot) -> np.ndarray:
+        """The swinging foot's pose in the base frame from the configuration's kinematics
+        (the front foot is the model's root, at the origin)."""
+        data = self.configuration.data
+        t = np.eye(4)
+        t[:3, :3] = data.xmat[self._rear_body].reshape(3, 3)
+        t[:3, 3] = data.xpos[self._rear_body]
+        return t if base is Foot.FRONT else invert(t)

@@ -133,8 +133,9 @@ def find_foot_placement(
             hits = np.flatnonzero(inside)
             clear = shapely.distance(rects[hits], safe.boundary)
             j = hits[int(np.argmax(clear))]
-            place = FootPlacement(centres[j], float(yaws[j]), float(clear.max()) + cfg.margin_m,
-                                  source, verdicts[j])
+            place = FootPlacement(
+                centres[j], float(yaws[j]), float(clear.max()) + cfg.margin_m, source, verdicts[j]
+            )
             return AreaResult(True, place, thesis_any, tested, nearest)
     return AreaResult(False, None, thesis_any, tested, nearest)
 
@@ -161,15 +162,16 @@ def _candidate_groups(safe, nearest, c, w, l, fan, cfg):
     if core.is_empty:
         return
     x0, y0, x1, y1 = core.bounds
-    gx, gy = np.meshgrid(np.arange(x0, x1 + 1e-9, cfg.grid_step_m),
-                         np.arange(y0, y1 + 1e-9, cfg.grid_step_m))
+    gx, gy = np.meshgrid(
+        np.arange(x0, x1 + 1e-9, cfg.grid_step_m), np.arange(y0, y1 + 1e-9, cfg.grid_step_m)
+    )
     g = np.stack([gx.ravel(), gy.ravel()], axis=1)
     g = g[shapely.contains_xy(core, g[:, 0], g[:, 1])]
     g = g[np.argsort(np.linalg.norm(g - c, axis=1))][: cfg.max_grid_centres]
     if len(g):
         k = len(yaws)
         for start in range(0, len(g), 50):
-            chunk = g[start:start + 50]
+            chunk = g[start : start + 50]
             yield "grid", np.repeat(chunk, k, 0), np.tile(yaws, len(chunk))
 
 

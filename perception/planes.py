@@ -112,8 +112,14 @@ def detect_planes(
         if normal @ ref < 0:
             normal, offset = -normal, -offset
         planes.append(
-            Plane(normal, offset, remaining[plane.inliers], plane.centroid, plane.rms_m,
-                  plane.iterations)
+            Plane(
+                normal,
+                offset,
+                remaining[plane.inliers],
+                plane.centroid,
+                plane.rms_m,
+                plane.iterations,
+            )
         )
         remaining = np.delete(remaining, plane.inliers)
     return planes

@@ -65,8 +65,13 @@ class Segmentation:
             "mode": self.mode,
             "n_components": self.n_components,
             "clusters": [
-                {"id": c.id, "kind": c.kind, "centroid": c.centroid_xy.tolist(),
-                 "n_points": int(len(c.points_xy)), "n_neighbours": c.n_neighbours}
+                {
+                    "id": c.id,
+                    "kind": c.kind,
+                    "centroid": c.centroid_xy.tolist(),
+                    "n_points": int(len(c.points_xy)),
+                    "n_neighbours": c.n_neighbours,
+                }
                 for c in self.clusters
             ],
             "bars": [c.id for c in self.bars],
@@ -189,8 +194,13 @@ def _faithful_labels(xy, seed, lo, hi, l_b, cell):
     best_r, best_labels = -1.0, None
     ratios: dict[int, float] = {}
     for n_c in range(lo, min(hi, len(xy)) + 1):
-        gmm = GaussianMixture(n_components=n_c, covariance_type="full", random_state=seed,
-                              max_iter=200, reg_covar=1e-6)
+        gmm = GaussianMixture(
+            n_components=n_c,
+            covariance_type="full",
+            random_state=seed,
+            max_iter=200,
+            reg_covar=1e-6,
+        )
         raw = gmm.fit_predict(xy)
         _, labels = np.unique(raw, return_inverse=True)  # drop components left without points
         n = int(labels.max()) + 1

@@ -104,10 +104,22 @@ class SwitchDecision:
 
 
 def _refused(reason: str, n_in: int = 0, planes: tuple[Plane, ...] = (), **kw) -> SwitchDecision:
-    values = dict(plane_available=False, area_available=False, height_ok=False, S=False,
-                  foot_pose=None, planes=planes, corridor=None, target_plane=None,
-                  plane_height_m=None, plane_tilt_deg=None, n_points_in=n_in, n_points_used=0,
-                  boundary_points=np.empty((0, 3)), reason=reason)
+    values = dict(
+        plane_available=False,
+        area_available=False,
+        height_ok=False,
+        S=False,
+        foot_pose=None,
+        planes=planes,
+        corridor=None,
+        target_plane=None,
+        plane_height_m=None,
+        plane_tilt_deg=None,
+        n_points_in=n_in,
+        n_points_used=0,
+        boundary_points=np.empty((0, 3)),
+        reason=reason,
+    )
     values.update(kw)
     return SwitchDecision(**values)
 
@@ -130,8 +142,11 @@ def switching_decision(
             cloud = PointCloud.from_array(cloud, "robot")
         if cloud.frame != "robot":
             return _refused(f"cloud is in the {cloud.frame} frame, not the robot frame", len(cloud))
-        around = cloud.points if surroundings is None else PointCloud.from_array(
-            surroundings, "robot").points
+        around = (
+            cloud.points
+            if surroundings is None
+            else PointCloud.from_array(surroundings, "robot").points
+        )
         return _decide(cloud, foot, cfg, around)
     except AraError as exc:
         return _refused(f"bad input: {exc}")
@@ -154,8 +169,9 @@ def decide_from_camera(
         return _refused(f"bad input: {exc}")
 
 
-def _decide(cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig,
-            around: np.ndarray) -> SwitchDecision:
+def _decide(
+    cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig, around: np.ndarray
+) -> SwitchDecision:
     n_in = len(cloud)
     if n_in < 3:
         return _refused(f"cloud has {n_in} points (a plane needs 3)", n_in)
@@ -182,20 +198,45 @@ def _decide(cloud: PointCloud, foot: tuple[float, float], cfg: SwitchConfig,
         pose = _pose(area.placement.centre_xy, area.placement.yaw_rad, plane)
     corridor = None
     if pose is not None and height_ok:
-        corridor = corridor_clear(around, pose.position[:2], foot[0], cfg.base_height_m,
-                                  cfg.height_tolerance_m)
+        corridor = corridor_clear(
+            around, pose.position[:2], foot[0], cfg.base_height_m, cfg.height_tolerance_m
+        )
     path_ok = corridor is not None and corridor.clear
     S = bool(area.available and height_ok and path_ok)
-    reasons = [] if S else [
-        msg for bad, msg in (
-            (not area.available, "no room for the foot on the plane"),
-            (not height_ok, f"plane at z = {height:+.3f} m, tilt {tilt:.1f} deg"),
-            (corridor is not None and not corridor.clear,
-             "no continuous surface to the plane (gap or step in the way)"),
-        ) if bad
-    ]
-    return SwitchDecision(True, area.available, height_ok, S, pose, planes, corridor, target,
-                          height, tilt, n_in, len(down), b_s, outline, area, "; ".join(reasons))
+    reasons = (
+        []
+        if S
+        else [
+            msg
+            for bad, msg in (
+                (not area.available, "no room for the foot on the plane"),
+                (not height_ok, f"plane at z = {height:+.3f} m, tilt {tilt:.1f} deg"),
+                (
+                    corridor is not None and not corridor.clear,
+                    "no continuous surface to the plane (gap or step in the way)",
+                ),
+            )
+            if bad
+        ]
+    )
+    return SwitchDecision(
+        True,
+        area.available,
+        height_ok,
+        S,
+        pose,
+        planes,
+        corridor,
+        target,
+        height,
+        tilt,
+        n_in,
+        len(down),
+        b_s,
+        outline,
+        area,
+        "; ".join(reasons),
+    )
 
 
 def _outline_cell(xy: np.ndarray, voxel_m: float) -> float:
@@ -215,9 +256,12 @@ def _candidate_planes(planes: tuple[Plane, ...], cfg: SwitchConfig) -> list[int]
     """Planes to try, in order: level planes at base height (the surface the robot is on,
     continuing ahead), largest first, then the largest plane of all; the last is reported if
     none has room for the foot."""
-    at_base = [k for k, p in enumerate(planes)
-               if _tilt_deg(p) <= cfg.max_tilt_deg
-               and abs(float(p.centroid[2]) - cfg.base_height_m) <= cfg.height_tolerance_m]
+    at_base = [
+        k
+        for k, p in enumerate(planes)
+        if _tilt_deg(p) <= cfg.max_tilt_deg
+        and abs(float(p.centroid[2]) - cfg.base_height_m) <= cfg.height_tolerance_m
+    ]
     return at_base + ([] if 0 in at_base else [0])
 
 

@@ -57,8 +57,13 @@ class EdgeList:
         g = nx.MultiGraph()
         g.add_nodes_from(self.nodes)
         for k in range(self.num_members):
-            g.add_edge(self.nodes[self.u[k]], self.nodes[self.v[k]], key=k,
-                       length=float(self.length[k]), required=bool(self.required[k]))
+            g.add_edge(
+                self.nodes[self.u[k]],
+                self.nodes[self.v[k]],
+                key=k,
+                length=float(self.length[k]),
+                required=bool(self.required[k]),
+            )
         return g
 
 
@@ -74,8 +79,9 @@ def edge_list(graph_or_edges: object, required: object = None) -> EdgeList:
         if required is None:
             return graph_or_edges
         e = graph_or_edges
-        return EdgeList(e.nodes, e.u, e.v, e.length,
-                        _required_mask(required, e.nodes, e.index(), e.u, e.v))
+        return EdgeList(
+            e.nodes, e.u, e.v, e.length, _required_mask(required, e.nodes, e.index(), e.u, e.v)
+        )
     a_ids, b_ids, weights, flags = _columns(graph_or_edges)
     if not a_ids:
         raise GraphError("graph has no members")
@@ -101,8 +107,11 @@ def edge_list(graph_or_edges: object, required: object = None) -> EdgeList:
     u = np.fromiter((index[a] for a in a_ids), np.int64, len(a_ids))
     v = np.fromiter((index[b] for b in b_ids), np.int64, len(b_ids))
     nodes = tuple(index)
-    mask = np.asarray(flags, bool) if required is None else _required_mask(required, nodes,
-                                                                          index, u, v)
+    mask = (
+        np.asarray(flags, bool)
+        if required is None
+        else _required_mask(required, nodes, index, u, v)
+    )
     return EdgeList(nodes, u, v, length, mask)
 
 
@@ -114,16 +123,18 @@ def _is_number(w: object) -> bool:
     return True
 
 
-def _required_mask(required: object, nodes: tuple, index: dict, u: np.ndarray,
-                   v: np.ndarray) -> np.ndarray:
+def _required_mask(
+    required: object, nodes: tuple, index: dict, u: np.ndarray, v: np.ndarray
+) -> np.ndarray:
     items = list(required)  # type: ignore[call-overload]
     if len(items) == len(u) and all(isinstance(x, bool | np.bool_) for x in items):
         return np.asarray(items, bool)
     pairs = set()
     for item in items:
         if not (isinstance(item, Sequence) and len(item) == 2):
-            raise GraphError(f"required: expected (u, v) node pairs or one bool per member, "
-                             f"got {item!r}")
+            raise GraphError(
+                f"required: expected (u, v) node pairs or one bool per member, got {item!r}"
+            )
         a, b = item
         if a not in index or b not in index:
             raise GraphError(f"required member ({a!r}, {b!r}) is not in the graph")
@@ -139,26 +150,37 @@ def _columns(source: object) -> tuple[tuple, tuple, tuple, tuple]:
     if isinstance(source, nx.Graph):
         return tuple(zip(*_graph_rows(source), strict=True)) or ((), (), (), ())
     if isinstance(source, str | bytes | Path) or not isinstance(source, Iterable):
-        raise GraphError(f"expected a networkx graph or (u, v, length) tuples, got "
-                         f"{type(source).__name__}")
+        raise GraphError(
+            f"expected a networkx graph or (u, v, length) tuples, got {type(source).__name__}"
+        )
     rows = source if isinstance(source, list | tuple) else list(source)
     if not rows:
         return (), (), (), ()
     sizes = {len(r) if isinstance(r, tuple | list | Sequence) else -1 for r in rows}
     if not sizes <= {3, 4}:
-        k = next(k for k, r in enumerate(rows)
-                 if not isinstance(r, tuple | list | Sequence) or len(r) not in (3, 4))
+        k = next(
+            k
+            for k, r in enumerate(rows)
+            if not isinstance(r, tuple | list | Sequence) or len(r) not in (3, 4)
+        )
         raise GraphError(f"member {k}: expected (u, v, length[, required]), got {rows[k]!r}")
     if sizes == {3}:
         a_ids, b_ids, weights = zip(*rows, strict=True)
         return a_ids, b_ids, weights, (True,) * len(rows)
-    return (tuple(r[0] for r in rows), tuple(r[1] for r in rows), tuple(r[2] for r in rows),
-            tuple(bool(r[3]) if len(r) == 4 else True for r in rows))
+    return (
+        tuple(r[0] for r in rows),
+        tuple(r[1] for r in rows),
+        tuple(r[2] for r in rows),
+        tuple(bool(r[3]) if len(r) == 4 else True for r in rows),
+    )
 
 
 def _graph_rows(g: nx.Graph) -> Iterable[tuple[Hashable, Hashable, object, bool]]:
-    data = g.edges(keys=True, data=True) if g.is_multigraph() else (
-        (a, b, None, d) for a, b, d in g.edges(data=True))
+    data = (
+        g.edges(keys=True, data=True)
+        if g.is_multigraph()
+        else ((a, b, None, d) for a, b, d in g.edges(data=True))
+    )
     for a, b, key, d in data:
         w = d.get("length", d.get("weight"))
         if w is None:
@@ -183,11 +205,14 @@ def read_csv(path: str | Path) -> EdgeList:
         raise GraphError(f"{path}: malformed CSV: {exc}") from None
     header = [h.strip().lower() for h in table[0]]
     weight = "length" if "length" in header else "distance" if "distance" in header else None
-    missing = [c for c in ("node1", "node2") if c not in header] + ([] if weight else
-                                                                  ["length or distance"])
+    missing = [c for c in ("node1", "node2") if c not in header] + (
+        [] if weight else ["length or distance"]
+    )
     if missing:
-        raise GraphError(f"{path}: header lacks column(s) {', '.join(missing)} "
-                         f"(found: {', '.join(header) or 'nothing'})")
+        raise GraphError(
+            f"{path}: header lacks column(s) {', '.join(missing)} "
+            f"(found: {', '.join(header) or 'nothing'})"
+        )
     col = {name: header.index(name) for name in ("node1", "node2", weight)}
     req_col = header.index("required") if "required" in header else None
     rows = []

@@ -11,8 +11,9 @@ import numpy as np
 from planners.errors import RouteError
 
 
-def euler_trail(num_nodes: int, u: np.ndarray, v: np.ndarray,
-                start: int) -> tuple[list[int], list[int]]:
+def euler_trail(
+    num_nodes: int, u: np.ndarray, v: np.ndarray, start: int
+) -> tuple[list[int], list[int]]:
     """Walk every edge (u[k], v[k]) exactly once from `start`: (nodes, edges) in walking order.
 
     nodes[0] = start and edge edges[i] runs nodes[i] -> nodes[i + 1]. Raises RouteError if the
@@ -47,8 +48,9 @@ def euler_trail(num_nodes: int, u: np.ndarray, v: np.ndarray,
             stack_nodes.append(ends_l[p])
             stack_edges.append(edge_l[p])
     if len(nodes) != m + 1:
-        raise RouteError(f"the walked members are not connected to the start ({len(nodes) - 1} "
-                         f"of {m} reachable)")
+        raise RouteError(
+            f"the walked members are not connected to the start ({len(nodes) - 1} of {m} reachable)"
+        )
     nodes.reverse()
     edges.reverse()
     return nodes, edges[1:]

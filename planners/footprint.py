@@ -37,9 +37,14 @@ class Footprint:
     @property
     def wheels(self) -> np.ndarray:
         """Shape (4, 2): wheel contact points in the robot frame."""
-        return np.array([[cx + sx * self.wheel_dx_m, sy * self.wheel_dy_m]
-                         for cx in (self.foot_offset_m, -self.foot_offset_m)
-                         for sx in (1, -1) for sy in (1, -1)])
+        return np.array(
+            [
+                [cx + sx * self.wheel_dx_m, sy * self.wheel_dy_m]
+                for cx in (self.foot_offset_m, -self.foot_offset_m)
+                for sx in (1, -1)
+                for sy in (1, -1)
+            ]
+        )
 
     @property
     def corners(self) -> np.ndarray:

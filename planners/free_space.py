@@ -70,10 +70,17 @@ class FreeSpace:
     regions: faithful mode only, per-cluster boundaries (polygons or (k, 2) boundary points).
     """
 
-    def __init__(self, outline: object, mode: str | Mode = Mode.ROBUST,
-                 footprint: Footprint | None = None,
-                 regions: Sequence[object] | None = None, neighbours_n: int = 2,
-                 closest_m: int = 3, boundary_spacing_m: float = 0.01, edge_points: int = 3):
+    def __init__(
+        self,
+        outline: object,
+        mode: str | Mode = Mode.ROBUST,
+        footprint: Footprint | None = None,
+        regions: Sequence[object] | None = None,
+        neighbours_n: int = 2,
+        closest_m: int = 3,
+        boundary_spacing_m: float = 0.01,
+        edge_points: int = 3,
+    ):
         try:
             self.mode = Mode(mode)
         except ValueError:
@@ -170,7 +177,7 @@ def _outside_feet(fp: Footprint) -> np.ndarray:
     """Wheel contact points (with their radius) not inside a foot rectangle: (k, 2)."""
     hx, hy = fp.half_extents
     rel = np.abs(fp.wheels[:, None, :] - fp.foot_centres[None])
-    inside = ((rel[..., 0] + fp.wheel_radius_m <= hx) & (rel[..., 1] + fp.wheel_radius_m <= hy))
+    inside = (rel[..., 0] + fp.wheel_radius_m <= hx) & (rel[..., 1] + fp.wheel_radius_m <= hy)
     return fp.wheels[~inside.any(axis=1)]
 
 
@@ -179,8 +186,10 @@ def _boundary_points(region: object, spacing: float) -> np.ndarray:
     if isinstance(region, BaseGeometry):
         boundary = region.boundary
         n = max(8, int(np.ceil(boundary.length / spacing)))
-        pts = [boundary.interpolate(d).coords[0][:2] for d in np.linspace(0, boundary.length, n,
-                                                                             endpoint=False)]
+        pts = [
+            boundary.interpolate(d).coords[0][:2]
+            for d in np.linspace(0, boundary.length, n, endpoint=False)
+        ]
         return np.asarray(pts, float)
     pts = np.asarray(region, float)
     if pts.ndim != 2 or pts.shape[0] < 3 or pts.shape[1] < 2:

@@ -102,14 +102,17 @@ class StructureGraph:
     def to_dict(self) -> dict:
         """{"nodes": [{"id", "pos": [x, y]}], "edges": [[u, v, length], ...]} for JSON output."""
         return {
-            "nodes": [{"id": n, "pos": [float(d["pos"][0]), float(d["pos"][1])]}
-                      for n, d in self.graph.nodes(data=True)],
+            "nodes": [
+                {"id": n, "pos": [float(d["pos"][0]), float(d["pos"][1])]}
+                for n, d in self.graph.nodes(data=True)
+            ],
             "edges": [[a, b, float(d["length"])] for a, b, d in self.graph.edges(data=True)],
         }
 
 
-def build_graph(clusters: object, outline_xy: object,
-                params: GraphParams | None = None) -> StructureGraph:
+def build_graph(
+    clusters: object, outline_xy: object, params: GraphParams | None = None
+) -> StructureGraph:
     """Algorithm 4 on clusters (each `ClusterLike`) and the steel outline (polygon or (M, 2))."""
     p = params or GraphParams()
     clusters = list(getattr(clusters, "clusters", clusters))
@@ -147,14 +150,21 @@ def build_graph(clusters: object, outline_xy: object,
         if _beside_junction(i, j, borders, clusters):
             continue
         node = g.number_of_nodes()
-        g.add_node(node, pos=tuple(border.mean(axis=0)), kind="border",
-                   clusters=(int(clusters[i].id), int(clusters[j].id)))
+        g.add_node(
+            node,
+            pos=tuple(border.mean(axis=0)),
+            kind="border",
+            clusters=(int(clusters[i].id), int(clusters[j].id)),
+        )
         wanted += [(i, node, (i, j)), (node, j, (i, j))]
     for k, c in enumerate(clusters):
         if c.kind != "bar":
             continue
-        borders = [np.asarray(g.nodes[n]["pos"]) for n in g.nodes
-                   if g.nodes[n]["kind"] == "border" and int(c.id) in g.nodes[n]["clusters"]]
+        borders = [
+            np.asarray(g.nodes[n]["pos"])
+            for n in g.nodes
+            if g.nodes[n]["kind"] == "border" and int(c.id) in g.nodes[n]["clusters"]
+        ]
         for end in _feature_line_ends(pts[k], centres[k], borders, steel, p):
             others = np.array([g.nodes[n]["pos"] for n in g.nodes])
             at_boundary = edge.distance(shapely.Point(end)) <= p.end_boundary_m
@@ -175,20 +185,30 @@ def build_graph(clusters: object, outline_xy: object,
         for u, v in zip(chain[:-1], chain[1:], strict=True):
             d = float(np.linalg.norm(np.subtract(g.nodes[u]["pos"], g.nodes[v]["pos"])))
             g.add_edge(u, v, length=max(d, 1e-9))
-    g.remove_nodes_from([n for n in list(g.nodes) if g.degree(n) == 0 and g.number_of_nodes() > 1
-                         and g.nodes[n]["kind"] != "centre"])
+    g.remove_nodes_from(
+        [
+            n
+            for n in list(g.nodes)
+            if g.degree(n) == 0 and g.number_of_nodes() > 1 and g.nodes[n]["kind"] != "centre"
+        ]
+    )
     return StructureGraph(g, tuple(dropped))
 
 
-def _beside_junction(i: int, j: int, borders: dict[tuple[int, int], np.ndarray],
-                     clusters: list) -> bool:
+def _beside_junction(
+    i: int, j: int, borders: dict[tuple[int, int], np.ndarray], clusters: list
+) -> bool:
     """True if bars i and j both border one cross area: their own contact is then the wedge
     beside the junction, and the junction already joins them."""
     if clusters[i].kind != "bar" or clusters[j].kind != "bar":
         return False
-    return any(c.kind == "cross" and (min(i, k), max(i, k)) in borders
-               and (min(j, k), max(j, k)) in borders
-               for k, c in enumerate(clusters) if k not in (i, j))
+    return any(
+        c.kind == "cross"
+        and (min(i, k), max(i, k)) in borders
+        and (min(j, k), max(j, k)) in borders
+        for k, c in enumerate(clusters)
+        if k not in (i, j)
+    )
 
 
 def _extent(xy: np.ndarray) -> float:
@@ -207,8 +227,9 @@ def _spacing(trees: list[cKDTree]) -> float:
     return float(np.median(np.concatenate(gaps))) if gaps else 0.0
 
 
-def _feature_line_ends(xy: np.ndarray, centre: np.ndarray, borders: list[np.ndarray], steel,
-                       p: GraphParams) -> list[np.ndarray]:
+def _feature_line_ends(
+    xy: np.ndarray, centre: np.ndarray, borders: list[np.ndarray], steel, p: GraphParams
+) -> list[np.ndarray]:
     """Where the bar's axis leaves its points: two points (x, y) on the axis, clipped to steel.
 
     The axis is the PCA line when the cluster is elongated; a short, wide arm (whose PCA axis
@@ -216,7 +237,7 @@ def _feature_line_ends(xy: np.ndarray, centre: np.ndarray, borders: list[np.ndar
     d = xy - centre
     vals, vecs = np.linalg.eigh(d.T @ d)
     axis = vecs[:, -1]
-    if vals[-1] < p.elongation ** 2 * max(vals[0], 1e-12) and borders:
+    if vals[-1] < p.elongation**2 * max(vals[0], 1e-12) and borders:
         away = centre - np.mean(borders, axis=0)
         if np.linalg.norm(away) > 0.01:
             axis = away / np.linalg.norm(away)
@@ -250,8 +271,9 @@ class _Via:
     pos: tuple[float, float]
 
 
-def _on_steel_route(g: nx.Graph, a: int, b: int, steel, owner_pts: list[np.ndarray],
-                    p: GraphParams) -> list[_Via] | None:
+def _on_steel_route(
+    g: nx.Graph, a: int, b: int, steel, owner_pts: list[np.ndarray], p: GraphParams
+) -> list[_Via] | None:
     """[] if the straight edge a-b is on steel, else a one-point detour on steel, else None."""
     pa, pb = np.asarray(g.nodes[a]["pos"]), np.asarray(g.nodes[b]["pos"])
     if steel.covers(LineString([pa, pb])):

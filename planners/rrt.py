@@ -64,9 +64,13 @@ def _pose(p: object, name: str) -> np.ndarray:
     return q
 
 
-def plan_path(free_space: FreeSpace, start_pose: object, goal_pose: object,
-              params: RRTParams | None = None,
-              bounds: tuple[float, float, float, float] | None = None) -> Path | None:
+def plan_path(
+    free_space: FreeSpace,
+    start_pose: object,
+    goal_pose: object,
+    params: RRTParams | None = None,
+    bounds: tuple[float, float, float, float] | None = None,
+) -> Path | None:
     """Plan from `start_pose` to `goal_pose` (x, y, yaw) with the footprint on steel; None if
     either end is off steel or no path is found within the time limit.
 
@@ -90,8 +94,7 @@ def plan_path(free_space: FreeSpace, start_pose: object, goal_pose: object,
         box.setHigh(axis, float(hi))
     space.setBounds(box)
     setup = og.SimpleSetup(space)
-    setup.setStateValidityChecker(
-        lambda s: free_space.valid_pose(s.getX(), s.getY(), s.getYaw()))
+    setup.setStateValidityChecker(lambda s: free_space.valid_pose(s.getX(), s.getY(), s.getYaw()))
     info = setup.getSpaceInformation()
     info.setStateValidityCheckingResolution(min(0.5, p.resolution_m / space.getMaximumExtent()))
     planner = PLANNERS[p.planner](info)
@@ -123,8 +126,9 @@ def plan_path(free_space: FreeSpace, start_pose: object, goal_pose: object,
     return None
 
 
-def member_poses(free_space: FreeSpace, p0: object, p1: object,
-                 step_m: float = 0.01) -> tuple[np.ndarray, np.ndarray] | None:
+def member_poses(
+    free_space: FreeSpace, p0: object, p1: object, step_m: float = 0.01
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Start and goal poses for walking a member p0 -> p1: on its centre line, heading along it,
     the valid poses nearest to p0 and to p1 (the same pose if only one fits); None if none."""
     a, b = np.asarray(p0, float).reshape(2), np.asarray(p1, float).reshape(2)
@@ -141,8 +145,9 @@ def member_poses(free_space: FreeSpace, p0: object, p1: object,
     return np.array([*first, yaw]), np.array([*last, yaw])
 
 
-def plan_member(free_space: FreeSpace, p0: object, p1: object,
-                params: RRTParams | None = None) -> Path | None:
+def plan_member(
+    free_space: FreeSpace, p0: object, p1: object, params: RRTParams | None = None
+) -> Path | None:
     """Plan the wheel path over one route member (see `member_poses`)."""
     ends = member_poses(free_space, p0, p1)
     if ends is None:

@@ -24,8 +24,9 @@ from planners.rrt import plan_member
 from scenes.flat_bars import SHAPES, layout
 
 
-def structure_cloud(poly: Polygon, rng: np.random.Generator, spacing_m: float = 0.025,
-                    noise_m: float = 0.003) -> np.ndarray:
+def structure_cloud(
+    poly: Polygon, rng: np.random.Generator, spacing_m: float = 0.025, noise_m: float = 0.003
+) -> np.ndarray:
     """A jittered grid over `poly` with Gaussian noise: (N, 2) [m]."""
     x0, y0, x1, y1 = poly.bounds
     gx, gy = np.meshgrid(np.arange(x0, x1, spacing_m), np.arange(y0, y1, spacing_m))
@@ -48,8 +49,13 @@ def _frame(xy: np.ndarray, robot_xy: np.ndarray, seed: int) -> dict[str, float]:
     t3 = time.perf_counter()
     inspection_route(graph, graph.nearest_node(robot_xy), graph.farthest_node(robot_xy))
     t4 = time.perf_counter()
-    return {"segmentation": t1 - t0, "outline": t2 - t1, "graph": t3 - t2, "route": t4 - t3,
-            "frame": t4 - t0}
+    return {
+        "segmentation": t1 - t0,
+        "outline": t2 - t1,
+        "graph": t3 - t2,
+        "route": t4 - t3,
+        "frame": t4 - t0,
+    }
 
 
 def _accuracy(poly: Polygon, regions: list[Polygon], rng: np.random.Generator) -> dict:
@@ -58,8 +64,10 @@ def _accuracy(poly: Polygon, regions: list[Polygon], rng: np.random.Generator) -
     exact = shapely.contains_xy(poly, pts[:, 0], pts[:, 1])
     far = shapely.distance(poly, shapely.points(pts)) > 0.01
     out = {}
-    for mode, fs in (("robust", FreeSpace(poly)),
-                     ("faithful", FreeSpace(poly, "faithful", regions=regions))):
+    for mode, fs in (
+        ("robust", FreeSpace(poly)),
+        ("faithful", FreeSpace(poly, "faithful", regions=regions)),
+    ):
         got = fs.contains_points(pts)
         out[mode] = (float(np.mean(got == exact)), int(np.sum(got & far)))
     return out

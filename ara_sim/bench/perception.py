@@ -49,8 +49,13 @@ def _frame():
         from tests.perception.synthetic import Surface, camera_to_base, render
 
         T = camera_to_base()
-        pts = render([Surface(box(-0.5, -0.25, 2.0, 0.25), 0.0),
-                      Surface(box(-3, -3, 3, 3), -0.015)], T, np.random.default_rng(0), 640, 480)
+        pts = render(
+            [Surface(box(-0.5, -0.25, 2.0, 0.25), 0.0), Surface(box(-3, -3, 3, 3), -0.015)],
+            T,
+            np.random.default_rng(0),
+            640,
+            480,
+        )
         return pts, T, "synthetic"
 
 
@@ -118,8 +123,7 @@ def run(quick: bool = False) -> dict:
 
         cfg = SwitchConfig()
         near = to_robot(pass_through(PointCloud.from_array(pts), 2, *cfg.depth_range_m), T)
-        clouds = {"downsampled": voxel_downsample(near, cfg.voxel_m).points,
-                  "full": near.points}
+        clouds = {"downsampled": voxel_downsample(near, cfg.voxel_m).points, "full": near.points}
         one = RansacConfig(max_planes=1)
         thr, conf = one.distance_threshold_m, one.confidence
         for name, cloud in clouds.items():
@@ -144,7 +148,8 @@ def run(quick: bool = False) -> dict:
                 out[f"open3d_over_ours{suffix}"] = peer_ms / out[f"ransac_ms_median{suffix}"]
                 if planes:
                     out[f"normal_diff_vs_open3d_deg{suffix}"] = _angle_deg(
-                        planes[0].normal, np.asarray(model[:3]))
+                        planes[0].normal, np.asarray(model[:3])
+                    )
             else:
                 out[f"open3d_ransac_ms_median{suffix}"] = None
                 out[f"open3d_over_ours{suffix}"] = None
@@ -158,5 +163,6 @@ def run(quick: bool = False) -> dict:
         out["segmentation_ms_median"] = _median_ms(lambda: segment(xy, seed=0), reps)
         out["segmentation_budget_ms"] = SEGMENTATION_BUDGET_MS
         out["segmentation_faithful_ms"] = _median_ms(
-            lambda: segment(xy, mode="faithful", seed=0), 1 if quick else 3)
+            lambda: segment(xy, mode="faithful", seed=0), 1 if quick else 3
+        )
     return out

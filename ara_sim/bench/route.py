@@ -43,8 +43,9 @@ def truss(members: int, seed: int = 0) -> list[tuple[str, str, float]]:
             add(f"{side}b{i}", f"{side}b{i + 1}")
             add(f"{side}t{i}", f"{side}t{i + 1}")
             add(f"{side}b{i}", f"{side}t{i}")
-            add(f"{side}b{i}", f"{side}t{i + 1}") if i % 2 == 0 else add(f"{side}t{i}",
-                                                                        f"{side}b{i + 1}")
+            add(f"{side}b{i}", f"{side}t{i + 1}") if i % 2 == 0 else add(
+                f"{side}t{i}", f"{side}b{i + 1}"
+            )
         for level in "bt":
             add(f"L{level}{i}", f"R{level}{i}")
             add(f"L{level}{i}", f"R{level}{i + 1}")
@@ -92,8 +93,11 @@ def thesis_longer_fraction(graphs: int, seed: int = 0) -> dict:
         if thesis > exact + 1e-9:
             longer += 1
             excess.append(thesis / exact - 1)
-    return {"graphs": graphs, "thesis_longer_fraction": longer / graphs,
-            "thesis_excess_median_when_longer": statistics.median(excess) if excess else 0.0}
+    return {
+        "graphs": graphs,
+        "thesis_longer_fraction": longer / graphs,
+        "thesis_excess_median_when_longer": statistics.median(excess) if excess else 0.0,
+    }
 
 
 def run(quick: bool) -> dict:
@@ -106,13 +110,19 @@ def run(quick: bool) -> dict:
         ours_ms = statistics.median(t for t, _ in ours)
         timeout = PEER_TIMEOUT_S if not quick or target <= 1_000 else 5.0
         peer = _peer(rows, start, end, timeout)
-        entry = {"members": len(rows), "nodes": edge_list(rows).num_nodes, "ours_ms": ours_ms,
-                 "peer_timeout_s": timeout,
-                 "ours_length": ours[0][1], "peer_ms": peer[0] if peer else None,
-                 "peer_length": peer[1] if peer else None,
-                 "speed_ratio": peer[0] / ours_ms if peer else None,
-                 "lengths_agree": bool(peer and abs(peer[1] - ours[0][1]) <= 1e-6 * peer[1])
-                 if peer else None}
+        entry = {
+            "members": len(rows),
+            "nodes": edge_list(rows).num_nodes,
+            "ours_ms": ours_ms,
+            "peer_timeout_s": timeout,
+            "ours_length": ours[0][1],
+            "peer_ms": peer[0] if peer else None,
+            "peer_length": peer[1] if peer else None,
+            "speed_ratio": peer[0] / ours_ms if peer else None,
+            "lengths_agree": bool(peer and abs(peer[1] - ours[0][1]) <= 1e-6 * peer[1])
+            if peer
+            else None,
+        }
         sizes.append(entry)
     largest = sizes[-1]
     finished = [s for s in sizes if s["peer_ms"] is not None]

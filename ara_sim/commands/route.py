@@ -20,8 +20,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("edges", metavar="EDGES.csv", help="edge list (node1,node2,length[,required])")
     p.add_argument("--start", required=True, help="start node id")
     p.add_argument("--end", required=True, help="end node id (= start for a closed tour)")
-    p.add_argument("--method", choices=METHODS, default="exact",
-                   help="exact (default), thesis (the thesis's greedy cases), closure (networkx)")
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        default="exact",
+        help="exact (default), thesis (the thesis's greedy cases), closure (networkx)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
 

@@ -3,6 +3,10 @@
 `planners.jump` asks `reach(swing, base_pose, swing_pose)` of every step it considers; this is
 the robot's answer, from the same mink IK the executor tracks with (`controllers.arm_ik`), run
 to convergence offline before any magnet changes.
+
+The planner asks the same step more than once (a front landing is tried against several rear
+placements; a quarter of the queries of a `jump-random` trial repeat an earlier one), so the
+answers are kept per relative pose: the answer depends on nothing else.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ class IKReach:
         self.approach_m = approach_m
         self.home = home_arm()
         self.calls = 0
+        self._answers: dict[tuple[Foot, bytes], bool] = {}
         geo = RobotGeometry()
         self.pillar_m = geo.foot_height_m + 0.02 + geo.arm_offsets_m[0]  # sole to joint 1
         self.span_m = float(sum(geo.arm_offsets_m[1:-1]))
@@ -44,6 +49,12 @@ class IKReach:
         self.calls += 1
         base = Foot.REAR if swing == "front" else Foot.FRONT
         target = invert(base_pose) @ swing_pose
+        key = (base, np.round(target, 9).tobytes())  # the same pose up to rounding noise
+        if key not in self._answers:
+            self._answers[key] = self._reach(base, target)
+        return self._answers[key]
+
+    def _reach(self, base: Foot, target: np.ndarray) -> bool:
         # necessary condition first: the pillar tops can be at most the span apart
         pillar = np.array([0.0, 0.0, self.pillar_m, 1.0])
         if np.linalg.norm((target @ pillar)[:3] - pillar[:3]) > self.span_m + 1e-3:

@@ -36,10 +36,13 @@ class JumpMission:
         self.seed = seed
         self.max_wait_s = max_wait_s
         self.ik = ArmIK()
-        # RANSAC inlier bands [m], tried in turn until a target turns up: a noisier depth frame
-        # spreads a plane's points beyond the tight band (its fit then fails and no plane at all
-        # is found)
-        self.ransac_bands_m = (0.005, 0.008)
+        # RANSAC (inlier band [m], inliers' largest RMS over the band) tried in turn until a
+        # target turns up: a noisier depth frame spreads a plane's points beyond the tight band
+        # (its fit then fails and no plane at all is found); a target seen far off (1-2 m, its
+        # depth noise growing with range squared) spreads within the band, so its inliers'
+        # RMS passes 0.4 of it (a plane then counts as clutter) but stays clear of the 0.58 of
+        # points strewn evenly through the band
+        self.ransac_bands_m = ((0.005, 0.4), (0.008, 0.4), (0.005, 0.45))
         self.plan: JumpPlan | None = None
         self.refusal: Refusal | None = None
         self.jump: InchwormJump | None = None
@@ -84,8 +87,13 @@ class JumpMission:
             self.refusal = Refusal("the depth frame holds almost no points")
             return
         start = time.perf_counter()
-        for band_m in self.ransac_bands_m:
-            ransac = RansacConfig(distance_threshold_m=band_m, min_fraction=0.03, max_planes=4)
+        for band_m, rms_ratio in self.ransac_bands_m:
+            ransac = RansacConfig(
+                distance_threshold_m=band_m,
+                min_fraction=0.03,
+                max_planes=4,
+                max_rms_ratio=rms_ratio,
+            )
             surfaces = surfaces_from_cloud(
                 points, t, seed=self.seed, intrinsics=frame.intrinsics, ransac=ransac
             )

@@ -17,7 +17,7 @@ import shapely
 import shapely.affinity
 from shapely.geometry import Polygon
 
-from perception.boundary import outline_polygon, plane_basis, to_plane_2d
+from perception.boundary import from_plane_2d, outline_polygon, plane_basis, to_plane_2d
 from perception.planes import RansacConfig, detect_planes
 
 FOOT_LENGTH_M = 0.21
@@ -166,8 +166,35 @@ def split_base(surfaces: list[Surface], tol_m: float = 0.02) -> tuple[Surface, l
             return float(surfaces[k].outline.distance(shapely.Point(surfaces[k].uv(np.zeros(3)))))
 
         k = min(level, key=reach_back)
-        return surfaces[k], surfaces[:k] + surfaces[k + 1 :]
+        return _gather_base(surfaces[k], surfaces[:k] + surfaces[k + 1 :], tol_m / 2)
     return Surface(np.array([0.0, 0.0, 1.0]), np.zeros(3), Polygon(), 0), list(surfaces)
+
+
+def _gather_base(
+    base: Surface, others: list[Surface], tol_m: float, touch_m: float = 0.03
+) -> tuple[Surface, list[Surface]]:
+    """The base with every other piece that lies in its plane and touches it merged in.
+
+    A target plane a few degrees off the base and a few millimetres above it passes within the
+    depth noise of the base's far end, and its RANSAC band takes that strip of the base (the
+    first plane found keeps its points): a separate piece of the target's plane, level, at
+    z = 0, adjoining the base. Left out, the robot would know its base ending short of the
+    edge and could not drive up to it.
+    """
+    outline, rest = base.outline, []
+    for s in others:
+        ring = np.asarray(s.outline.exterior.coords)
+        pts = from_plane_2d(ring, s.origin, s.normal)
+        level = s.normal[2] > np.cos(np.radians(10)) and float(np.abs(pts[:, 2]).max()) <= tol_m
+        piece = Polygon(to_plane_2d(pts, base.origin, base.normal)).buffer(0)
+        if level and piece.distance(outline) <= touch_m:
+            outline = outline.union(piece).buffer(touch_m).buffer(-touch_m)  # closed
+        else:
+            rest.append(s)
+    if outline is base.outline:
+        return base, others
+    merged = Surface(base.normal, base.origin, outline, base.n_points, base.open_direction)
+    return merged, rest
 
 
 def extended(target: Surface, direction: np.ndarray, length_m: float) -> Surface:

@@ -66,6 +66,7 @@ class JumpConfig:
     spacing_m: float = 0.5  # foot centres in the mobile configuration
     min_separation_m: float = 0.25  # feet closer than this collide
     cross_angle_deg: float = 25.0
+    both_gaits_deg: tuple[float, float] = (10.0, 45.0)  # the other gait is tried if one fails
     max_drive_m: float = 1.5
     margin_m: float = 0.01
     landing_margin_m: float = 0.03  # walk gait on the target: its perceived edge is +-2 cm off
@@ -200,7 +201,13 @@ def plan_jump(
             target.origin[0] + (n[1] * target.origin[1] + n[2] * target.origin[2]) / n[0]
         )
         d_max = min(d_max, x_corner - FOOT_LENGTH_M / 2 - cfg.wall_clearance_m)
-    plan = (_plan_cross if cross else _plan_walk)(base, target, reach, d_max, cfg)
+    gaits = (_plan_cross, _plan_walk) if cross else (_plan_walk, _plan_cross)
+    plan = gaits[0](base, target, reach, d_max, cfg)
+    lo, hi = cfg.both_gaits_deg
+    if isinstance(plan, Refusal) and lo <= target.angle_to(base) <= hi:
+        # near the angle that divides the gaits either may be the one that gets there
+        other = gaits[1](base, target, reach, d_max, cfg)
+        plan = other if isinstance(other, JumpPlan) else plan
     return replace(plan, base=base) if isinstance(plan, JumpPlan) else plan
 
 
@@ -323,15 +330,20 @@ def _plan_cross_beside(on_target, lowest: float, bases, reach: Reach, cfg: JumpC
         ]
         if not fine:
             continue
-        for s_f in np.arange(fine[0], fine[0] + 0.3, cfg.coarse_step_m):
-            front_t = on_target(float(s_f), y_f)
-            if front_t is None:
-                continue
-            for first, rear0, d in bases:
-                if not reach("front", rear0, front_t):
+        # the rear lands on its own side of the front first, wherever up the target that is:
+        # across, the arm swings it over the front foot, a long lever on the one foot that
+        # then holds the robot on the target
+        for across in (False, True):
+            for s_f in np.arange(fine[0], fine[0] + 0.3, cfg.coarse_step_m):
+                front_t = on_target(float(s_f), y_f)
+                if front_t is None:
                     continue
-                for s_r in (float(s_f), float(s_f) - 0.05):
-                    for sy in (1, -1):
+                for first, rear0, d in bases:
+                    if not reach("front", rear0, front_t):
+                        continue
+                    sy = -1 if rear0[1, 3] < y_f - 1e-6 else 1
+                    sy = -sy if across else sy
+                    for s_r in (float(s_f), float(s_f) - 0.05):
                         rear_t = on_target(s_r, y_f + sy * side)
                         if rear_t is None or not reach("rear", front_t, rear_t):
                             continue
@@ -440,7 +452,7 @@ def _plan_walk(
             front1 = pose_on(1, float(x1), yf + dy)
             if front1 is None or not clear(front1, rear) or not reach("front", rear, front1):
                 continue
-            for rear1 in _rear_options(pose_on, front1, side, cfg):
+            for rear1 in _rear_options(pose_on, front1, rear, side, cfg):
                 if not clear(rear1, front1) or not reach("rear", front1, rear1):
                     continue
                 tail = _align(pose_on, reach, front1, rear1, cfg)
@@ -451,17 +463,19 @@ def _plan_walk(
     return Refusal("target out of reach: no sequence of foot steps gets both feet onto it")
 
 
-def _rear_options(pose_on, front: np.ndarray, side: float, cfg: JumpConfig):
+def _rear_options(pose_on, front: np.ndarray, rear: np.ndarray, side: float, cfg: JumpConfig):
     """Rear-foot landings on the target once the front is on it: behind it, then beside it
     (also a little ahead: where the front only just reached the target's near edge, the only
-    room beside it is farther in)."""
+    room beside it is farther in), on the side the rear foot is on first: to land on the
+    other side it must swing its arm across the front foot."""
     xf, yf = front[0, 3], front[1, 3]
     for s_ in np.arange(cfg.spacing_m, cfg.min_separation_m - 1e-9, -0.05):
         p = pose_on(1, xf - float(s_), yf)
         if p is not None:
             yield p
-    for dx in (0.0, 0.05, -0.05, 0.1, -0.1):
-        for sy in (1, -1):
+    near = -1 if rear[1, 3] < yf - 1e-6 else 1
+    for sy in (near, -near):
+        for dx in (0.0, 0.05, -0.05, 0.1, -0.1):
             p = pose_on(1, xf - dx, yf + sy * side)
             if p is not None:
                 yield p

@@ -39,7 +39,7 @@ import shapely
 from controllers.arm_ik import ArmIK, pose_error
 from controllers.hardware import Command, MagnetMode, Observation
 from controllers.kinematics import ArmKinematics, Foot, home_arm, invert
-from controllers.reach import APPROACH_M, IK_SEEDS
+from controllers.reach import APPROACH_M, IK_SEEDS, IKReach
 from controllers.robot import RobotGeometry
 from perception.boundary import to_plane_2d
 from planners.jump import JumpPlan, Step
@@ -106,6 +106,8 @@ class JumpConfig:
     search_step_rad: float = 0.3
     search_resolution_rad: float = 0.05  # a leg is checked this densely
     lift_more_m: float = 0.08  # a transfer may first rise this much higher above its lift-off
+    goal_margin_m: float = 0.01  # a step's target moved off the plan keeps this inside steel
+    pull_in_m: float = 0.015  # an unreachable target may come this much nearer the other foot
 
 
 class Phase(enum.Enum):
@@ -206,6 +208,14 @@ class InchwormJump:
         self._drive_v = 0.0
         self._flat_q: np.ndarray | None = None
         self._last_swing = Foot.FRONT
+        # where the plan puts each foot before the current step (perception frame): the start
+        # of the drive's end, then each step's target
+        self._planned = {Foot.FRONT: np.eye(4), Foot.REAR: np.eye(4)}
+        self._planned[Foot.FRONT][0, 3] = plan.drive_m
+        self._planned[Foot.REAR][0, 3] = plan.drive_m - self.geo.foot_spacing_m
+        self._goals: dict[int, np.ndarray] = {}
+        self._clear_m = self.cfg.clearance_m  # the current transfer's height above its target
+        self._reach = IKReach(self.ik, self.cfg.approach_m)
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -219,6 +229,71 @@ class InchwormJump:
     @property
     def swing(self) -> Foot:
         return Foot.FRONT if self.step.swing == "front" else Foot.REAR
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The current step's touch-down pose (4, 4), perception frame (`_step_goal`), fixed
+        when the step first asks for it (its other foot has landed by then)."""
+        if self.step_index not in self._goals:
+            self._goals[self.step_index] = self._step_goal()
+        return self._goals[self.step_index]
+
+    def _step_goal(self) -> np.ndarray:
+        """The plan's target (`_beside_goal`), or, if the IK cannot reach that from where the
+        other foot actually stands, the target pulled in toward the other foot until it can.
+
+        The feet land a centimetre or so off their targets; a step planned at the arm's full
+        stretch (into the mobile configuration: the arm straight between the pillars) is then
+        out of reach by a few millimetres from where the other foot landed. Pulled in by up to
+        `pull_in_m` along the target face, its pillar top comes within the arm's span.
+        """
+        target = self._beside_goal()
+        other = self.swing.other
+        base_pose = self.pose[other]
+        if self._reach(self.step.swing, base_pose, target):
+            return target
+        pillar = np.array([0.0, 0.0, self._reach.pillar_m, 1.0])
+        gap = (base_pose @ pillar)[:3] - (target @ pillar)[:3]
+        n = target[:3, 2]
+        toward = gap - (gap @ n) * n
+        if np.linalg.norm(toward) < 1e-6:
+            return target
+        toward /= np.linalg.norm(toward)
+        excess = float(np.linalg.norm(gap)) - self._reach.span_m
+        for pull in np.arange(max(excess, 0.0) + 0.002, self.cfg.pull_in_m + 1e-9, 0.002):
+            moved = target.copy()
+            moved[:3, 3] = target[:3, 3] + pull * toward
+            if self._fits(moved) and self._reach(self.step.swing, base_pose, moved):
+                return moved
+        return target
+
+    def _fits(self, pose: np.ndarray) -> bool:
+        surface = self.plan.target if self.step.surface == 1 else self.plan.base
+        return surface is not None and surface.foot_fits(pose, self.cfg.goal_margin_m)
+
+    def _beside_goal(self) -> np.ndarray:
+        """The step's target, moved across to keep the planned side gap to the other foot.
+
+        A foot lands a centimetre or so off its target (the stretched arm sags, and springs
+        back at touch-down), and a foot planned beside the other one with a gap of a centimetre
+        or two then lands on the other's edge: tilted, it does not adhere. Where the target is
+        beside the other foot (their lengths overlap), the gap across the other foot's heading
+        is kept at least what the plan had between the two planned poses, if the foot still
+        fits on the surface there.
+        """
+        target = self.step.target
+        other = self.swing.other
+        planned = invert(self._planned[other]) @ target
+        actual = invert(self.pose[other]) @ target
+        y_plan, y_now = float(planned[1, 3]), float(actual[1, 3])
+        beside = abs(float(actual[0, 3])) < _GEO.foot_length_m + self.cfg.feet_margin_m
+        if not beside or y_plan * y_now <= 0.0 or abs(y_now) >= abs(y_plan):
+            return target
+        side = self.pose[other][:3, 1]
+        shift = (y_plan - y_now) * side
+        moved = target.copy()
+        moved[:3, 3] = target[:3, 3] + shift - (shift @ target[:3, 2]) * target[:3, 2]
+        return moved if self._fits(moved) else target
 
     def _enter(self, phase: Phase, obs: Observation, note: str = "") -> None:
         self.phase = phase
@@ -290,8 +365,8 @@ class InchwormJump:
         a half foot length plus the clearance from the target plane.
         """
         cfg = self.cfg
-        target = self._target_in_base(self.step.target)
-        clear = _offset(target, cfg.clearance_m)
+        target = self._target_in_base(self.goal)
+        clear = _offset(target, self._clear_m)
         via = _interp(self._swing_in_base(self._q), clear, 0.5)
         n, o = target[:3, 2], target[:3, 3]
         need = FOOT_LENGTH_M / 2 + cfg.clearance_m
@@ -311,20 +386,13 @@ class InchwormJump:
         space, through the via pose if the direct path passes a plane or the base foot.
         """
         base = self.swing.other
-        target = self._target_in_base(self.step.target)
-        clear = _offset(target, self.cfg.clearance_m)
+        target = self._target_in_base(self.goal)
         q0 = np.asarray(self._q, float)
+        self._clear_m, ends = self._transfer_ends(q0, target)
+        clear = _offset(target, self._clear_m)
         lifted = self.kin.swing_in_base(q0, base)
         if self._surface_clearance(lifted) < 0.0:
             return []
-        ends = []
-        for seed in (q0, *(self.ik_home + k for k in IK_SEEDS)):
-            land = self.ik.reach(seed, base, target)
-            if not land.reachable:
-                continue
-            up = self.ik.reach(land.q, base, clear)
-            if up.reachable and self.ik.reach(up.q, base, target).reachable:
-                ends.append(up.q)
         ends.sort(key=lambda q: float(np.abs(q - q0).max()))
         for vias in self._via_candidates(lifted, target, clear):
             for q1 in ends:
@@ -338,6 +406,30 @@ class InchwormJump:
             if path:
                 return path
         return []
+
+    def _transfer_ends(self, q0: np.ndarray, target: np.ndarray) -> tuple[float, list]:
+        """The transfer pose's height above the target and the joints that reach it.
+
+        The joints must put the foot on the target (from the current joints or one of the
+        planner's seeds), then `clearance_m` above it, and back. A foot landing at the arm's
+        full stretch (the mobile spacing: the arm straight between the pillars) cannot rise
+        that far above its target; its transfer ends at the approach height instead, where
+        the planner checked that it can.
+        """
+        base = self.swing.other
+        for height in (self.cfg.clearance_m, self.cfg.approach_m):
+            clear = _offset(target, height)
+            ends = []
+            for seed in (q0, *(self.ik_home + k for k in IK_SEEDS)):
+                land = self.ik.reach(seed, base, target)
+                if not land.reachable:
+                    continue
+                up = self.ik.reach(land.q, base, clear)
+                if up.reachable and self.ik.reach(up.q, base, target).reachable:
+                    ends.append(up.q)
+            if ends:
+                return height, ends
+        return self.cfg.clearance_m, []
 
     def _search_path(self, q0: np.ndarray, q1: np.ndarray) -> list[np.ndarray]:
         """Joint waypoints from q0 to q1 (q0 excluded) whose straight legs all stay clear, by
@@ -582,7 +674,7 @@ class InchwormJump:
             if self._joint_step():
                 self._joint_path = []
                 self._enter(Phase.APPROACH, obs)
-                above = _offset(self._target_in_base(self.step.target), cfg.approach_m)
+                above = _offset(self._target_in_base(self.goal), cfg.approach_m)
                 self._start_segment(above, obs)
             return self._cmd(self._q)
         if p is Phase.TRANSFER and self._via is not None:
@@ -596,7 +688,7 @@ class InchwormJump:
                 or (self._elapsed(obs) > duration + cfg.via_grace_s)
             ):
                 self._via = None
-                clear = _offset(self._target_in_base(self.step.target), cfg.clearance_m)
+                clear = _offset(self._target_in_base(self.goal), self._clear_m)
                 self._start_segment(clear, obs)
             return self._cmd(self._q)
         if p is Phase.TRANSFER:
@@ -608,7 +700,7 @@ class InchwormJump:
                 reached = reached or (dp < cfg.via_tolerance_m and dr < 0.1)
             if reached:
                 self._enter(Phase.APPROACH, obs)
-                above = _offset(self._target_in_base(self.step.target), cfg.approach_m)
+                above = _offset(self._target_in_base(self.goal), cfg.approach_m)
                 self._start_segment(above, obs)
             elif self._elapsed(obs) > cfg.segment_timeout_s:
                 self._abort(obs, "could not reach the transfer pose")
@@ -623,7 +715,7 @@ class InchwormJump:
             if reached:
                 self._enter(Phase.DESCEND, obs)
                 self.modes[self.swing] = T  # array out first: it meets the steel before wheels
-                goal = _offset(self._target_in_base(self.step.target), -cfg.descend_overshoot_m)
+                goal = _offset(self._target_in_base(self.goal), -cfg.descend_overshoot_m)
                 self._start_segment(goal, obs)
                 self._segment = (
                     *self._segment[:2],
@@ -641,7 +733,7 @@ class InchwormJump:
                 # drags the foot across the face by the landing's error (a centimetre at full
                 # stretch), the chain strains and the base foot slides
                 here = self._swing_in_base(self._q)
-                face = self._target_in_base(self.step.target).copy()
+                face = self._target_in_base(self.goal).copy()
                 face[:3, 3] = here[:3, 3]
                 self._press_goal = _offset(_onto_plane(here, face), -cfg.press_m)
                 self._enter(Phase.CONFIRM, obs, "contact")
@@ -702,7 +794,9 @@ class InchwormJump:
         landed = self.pose[swing.other] @ self.kin.swing_in_base(q, swing.other)
         # confirmed is clamped: the sole lies flat on the surface it landed on, whatever tilt
         # the joints read at contact (a foot that met the steel on an edge is pulled flat)
-        self.pose[swing] = landed if self._returning else _onto_plane(landed, self.step.target)
+        self.pose[swing] = landed if self._returning else _onto_plane(landed, self.goal)
+        if not self._returning:
+            self._planned[swing] = self.step.target
         self._q = q
         self.events.append(
             (obs.time_s, f"step {self.step_index + 1} landed ({swing.name.lower()})")

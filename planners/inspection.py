@@ -174,6 +174,64 @@ def legs_from_route(
     return [(a, b) for a, b in legs if np.linalg.norm(b - a) > 1e-6]
 
 
+def centred_legs(
+    legs: list[tuple[np.ndarray, np.ndarray]],
+    steel,
+    max_shift_m: float = 0.08,
+    width_ratio: float = 1.2,
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Each leg moved across itself onto the middle of the steel it runs along, consecutive
+    legs joined again where their moved lines meet.
+
+    A graph node is a cluster's centroid or a border's middle: where a member's cluster holds
+    a little of the member beside it (a diagonal's wedge), the node sits centimetres off the
+    member's centre line, which on a 26 cm member leaves a 18 cm footprint no room. The
+    middle is that of the narrowest of the cross-sections at 20, 35, 50, 65 and 80 % of the leg
+    through the steel piece under it (a section that meets a joining member is wider, never
+    narrower), if it is no wider than `width_ratio` times the median of the legs' narrowest
+    sections (a leg inside a junction has no member's width anywhere); a leg without one, or
+    whose shift would exceed `max_shift_m`, stays where it is.
+    """
+    import shapely  # noqa: PLC0415 (only this step needs it)
+
+    narrowest = []  # per leg: (width, offset) or None
+    for a, b in legs:
+        d = _unit(b - a)
+        n = np.array([-d[1], d[0]])
+        sections = []
+        for f in (0.2, 0.35, 0.5, 0.65, 0.8):
+            p = a + f * (b - a)
+            cut = steel.intersection(shapely.LineString([p - 0.5 * n, p + 0.5 * n]))
+            for piece in getattr(cut, "geoms", [cut]):
+                if piece.is_empty or piece.distance(shapely.Point(*p)) > 1e-6:
+                    continue
+                ends = np.asarray(piece.coords)
+                sections.append((piece.length, float(((ends[0] + ends[-1]) / 2 - p) @ n)))
+        narrowest.append(min(sections) if sections else None)
+    widths = [w[0] for w in narrowest if w is not None]
+    limit = width_ratio * float(np.median(widths)) if widths else 0.0
+    moved = []
+    for (a, b), section in zip(legs, narrowest, strict=True):
+        d = _unit(b - a)
+        n = np.array([-d[1], d[0]])
+        off = section[1] if section is not None and section[0] <= limit else 0.0
+        if abs(off) > max_shift_m:
+            off = 0.0
+        moved.append([a + off * n, b + off * n])
+    for k in range(len(legs) - 1):
+        if np.linalg.norm(legs[k][1] - legs[k + 1][0]) > 1e-6:
+            continue  # not joined (a skipped stub's return)
+        a1, b1 = moved[k]
+        a2, b2 = moved[k + 1]
+        turn = abs(math.degrees(_angle(b1 - a1, b2 - a2)))
+        x = _intersection(a1, b1, a2, b2) if MERGE_DEG <= turn <= REVERSE_DEG else None
+        if x is None or np.linalg.norm(x - legs[k][1]) > 2 * max_shift_m:
+            x = (b1 + a2) / 2
+        moved[k][1] = x
+        moved[k + 1][0] = x.copy()
+    return [(a, b) for a, b in moved if np.linalg.norm(b - a) > 1e-6]
+
+
 class _Robot:
     """The planner's idea of where the feet are (front, rear)."""
 
@@ -191,9 +249,39 @@ def plan_inspection(
     front: np.ndarray = (0.0, 0.0),
     rear: np.ndarray = (-SPACING_M, 0.0),
     step_m: float = 0.005,
+    end_lead: str | None = None,
+    centre_legs: bool = False,
+    end_past_m: float = 0.3,
+    lead_in_first: bool = False,
 ) -> InspectionPlan:
-    """The manoeuvres that walk `route_points` (k, 2) with the feet starting at front / rear."""
-    legs = legs_from_route(np.asarray(route_points, float), kinds)
+    """The manoeuvres that walk `route_points` (k, 2) with the feet starting at front / rear.
+
+    `end_lead` ("front" or "rear"), if given, is the foot that must lead on the route's last
+    leg (a robot that must end facing a given way: the front foot, with the camera, toward a
+    jump ahead); a turn onto the last leg then takes only pivots that leave that foot leading,
+    and a route that would still end with the other one leading raises MotionPlanError.
+    With `centre_legs`, every leg is moved onto the middle of the steel it runs along
+    (`centred_legs`) before anything is planned on it. At the route's end the lead foot drives
+    on up to `end_past_m` past the last point where the steel allows (the graph's end node sits
+    a little inside a bar's end); 0 stops it there (a route that ends at a pose). With
+    `lead_in_first`, a route that starts at a cross area the robot stands in (a truss's
+    corner) has the way there along the robot's axis as its first piece, so the turn onto the
+    first member is where the centre lines meet.
+    """
+    points = np.asarray(route_points, float)
+    kinds = list(kinds) if kinds is not None else None
+    if lead_in_first and kinds and kinds[0] == "junction":
+        # a route that starts at a cross area the robot stands in (a truss's corner): the way
+        # there along the robot's own axis is the first piece, so that the turn onto the first
+        # member is where the two centre lines meet (`legs_from_route`), not at a border node
+        f0, r0 = np.asarray(front, float), np.asarray(rear, float)
+        axis = _unit(f0 - r0)
+        onto = f0 + float((points[0] - f0) @ axis) * axis
+        points = np.vstack([f0, onto, points])
+        kinds = ["end", "end", *kinds]
+    legs = legs_from_route(points, kinds)
+    if centre_legs:
+        legs = centred_legs(legs, free_space.polygon)
     fs = free_space
 
     def valid(mid: np.ndarray, direction: np.ndarray) -> bool:
@@ -265,19 +353,19 @@ def plan_inspection(
                     to_node = float((b - robot.feet[lead]) @ d)
                 else:
                     line = a
-                drive(lead, d, farthest(robot.feet[lead], d, to_node + 0.3), line)
+                past = end_past_m if nxt is None else 0.3
+                drive(lead, d, farthest(robot.feet[lead], d, to_node + past), line)
                 break
             d_next = _unit(nxt[1] - nxt[0])
             if abs(math.degrees(_angle(d, d_next))) < MERGE_DEG:  # straight on: to the node
                 drive(lead, d, to_node, a)
                 break
-            choice = _turn(robot, lead, robot.other(lead), b, d, d_next, valid)
+            need = end_lead if j == len(legs) - 1 else None
+            choice = _turn(robot, lead, robot.other(lead), b, d, d_next, valid, need)
             if choice is not None:
                 base_dist, base, angle, new_pos = choice
                 drive(lead, d, base_dist, a)
-                actions.append(
-                    Pivot(base, angle, robot.feet[base].copy(), b.copy(), d_next.copy())
-                )
+                actions.append(Pivot(base, angle, robot.feet[base].copy(), b.copy(), d_next.copy()))
                 robot.feet[robot.other(base)] = new_pos
                 break
             # no pivot reaches the next member (a stub shorter than the robot, say): leave it
@@ -311,6 +399,11 @@ def plan_inspection(
                 to_node = float((b - robot.feet[lead]) @ d)
             legs[j] = (b.copy(), q)
         i = j
+    last = next((a for a in reversed(actions) if isinstance(a, Drive)), None)
+    if end_lead is not None and last is not None and last.lead != end_lead:
+        raise MotionPlanError(
+            f"the route ends with the {last.lead} foot leading, not the {end_lead} foot"
+        )
     route_legs = legs[lead_in:]
     length = float(sum(np.linalg.norm(e - s) for s, e in route_legs))
     return InspectionPlan(
@@ -321,8 +414,9 @@ def plan_inspection(
     )
 
 
-def _turn(robot, lead, trail, node, d, d_next, valid):
-    """The first workable pivot at `node`: (lead's drive, base foot, swing angle, its landing)."""
+def _turn(robot, lead, trail, node, d, d_next, valid, need_lead=None):
+    """The first workable pivot at `node`: (lead's drive, base foot, swing angle, its landing);
+    with `need_lead`, only pivots after which that foot leads along `d_next`."""
     candidates = []
     # the lead foot stops on the node (its stop pose is on this leg), or the trailing foot does
     # (the lead then stands half a span past the node, which must be steel). Where the node is
@@ -363,6 +457,8 @@ def _turn(robot, lead, trail, node, d, d_next, valid):
                     continue
                 swinging = robot.other(base)
                 front_leads = (swinging == "front") == (side > 0)
+                if need_lead is not None and front_leads != (need_lead == "front"):
+                    continue
                 landing = at + SPACING_M * swing_to
                 candidates.append(
                     (not front_leads, abs(angle), short, (lead_stop, base, angle, landing))

@@ -36,6 +36,16 @@ class BridgeParams:
             raise ConfigError(f"panels={self.panels!r} out of range [2, 8]")
         if not (0.0 <= self.step_m <= 0.15):
             raise ConfigError(f"step_m={self.step_m} out of range [0, 0.15]")
+        # a panel holds the robot lined up before a splice (0.8 m short of it, 1.3 m long)
+        for name, value, lo, hi in (
+            ("panel_length_m", self.panel_length_m, 1.2, 3.0),
+            ("width_m", self.width_m, 0.8, 2.0),
+        ):
+            vals = value if isinstance(value, tuple) else (value, value)
+            if not (lo <= vals[0] <= vals[1] <= hi):
+                raise ConfigError(f"{name}={value!r} out of range [{lo}, {hi}]")
+        if not (0.0 <= self.splice_gap_m <= 0.05):
+            raise ConfigError(f"splice_gap_m={self.splice_gap_m} out of range [0, 0.05]")
 
 
 def _part_bars(
@@ -96,13 +106,15 @@ def build_bridge(seed: int, params: BridgeParams | None = None) -> SceneSpec:
                     size=(bar.length / 2, bar.width / 2, t / 2),
                 )
             )
-        if top - t > 1e-3:  # a non-steel bearing under the raised part
-            lo, hi = float(px[0]) - 0.2, float(px[-1]) + 0.2
+        if top - t > 1e-3:  # a non-steel bearing under the raised part, no wider than it
+            # (reaching past its end it stood into the other part's last transverse member)
+            half = params.member_width_m / 2
+            lo, hi = float(px[0]) - half, float(px[-1]) + half
             pieces.append(
                 StaticPiece(
                     f"part{k}_bearing",
                     ((lo + hi) / 2, 0.0, (top - t) / 2),
-                    size=((hi - lo) / 2, width / 2 + 0.2, (top - t) / 2),
+                    size=((hi - lo) / 2, width / 2 + params.chord_width_m / 2, (top - t) / 2),
                     steel=False,
                 )
             )

@@ -65,17 +65,20 @@ class CoverageTracker:
     def __init__(self, backend, spec):
         self.twin = backend.twin
         self.camera = backend.camera
-        samples, lengths = [], []
-        z = spec.truth.bars[0].z_top if spec.truth.bars else 0.0
+        samples, lengths, heights = [], [], []
+        self.bar_of: list[str] = []  # the id of the bar each sample lies on
         for bar in spec.truth.bars:
             a, b = np.asarray(bar.p0, float), np.asarray(bar.p1, float)
             n = max(2, int(np.ceil(np.linalg.norm(b - a) / SAMPLE_M)) + 1)
             f = (np.arange(n) + 0.5) / n  # cell centres: each stands for length / n
             samples.append(a + f[:, None] * (b - a))
             lengths.append(np.full(n, np.linalg.norm(b - a) / n))
+            heights.append(np.full(n, bar.z_top))  # a bridge's parts lie at different heights
+            self.bar_of.extend([bar.id] * n)
         self.xy = np.concatenate(samples)
         self.weight = np.concatenate(lengths)
-        self.points = np.c_[self.xy, np.full(len(self.xy), z)]
+        self.points = np.c_[self.xy, np.concatenate(heights)]
+        self.z = self.points[:, 2]
         self.seen = np.zeros(len(self.xy), bool)
         self.driven = np.zeros(len(self.xy), bool)
         self.cam_id = self.twin.model.camera("ara/xtion").id
@@ -91,7 +94,9 @@ class CoverageTracker:
             s = rel @ u
             t = rel @ np.array([-u[1], u[0]])
             half_l, half_w = 0.105, 0.095
-            self.driven |= (s >= -half_l) & (s <= span + half_l) & (np.abs(t) <= half_w)
+            # on the steel the feet stand on (a part of another height is not driven over)
+            level = np.abs(self.z - min(f[2], r[2])) <= 0.02
+            self.driven |= (s >= -half_l) & (s <= span + half_l) & (np.abs(t) <= half_w) & level
         if obs.depth is not None and obs.depth.valid and obs.depth.depth_m is not None:
             self._seen(obs.depth)
 
@@ -112,8 +117,12 @@ class CoverageTracker:
         hit = (depth > 0) & (np.abs(depth - z[idx]) <= SEEN_TOL_M)
         self.seen[idx[hit]] = True
 
-    def fraction(self, mask: np.ndarray) -> float:
-        return float(self.weight[mask].sum() / self.weight.sum())
+    def fraction(self, mask: np.ndarray, bars: set[str] | None = None) -> float:
+        """The covered share of the true bar length (of the bars `bars` only, if given)."""
+        weight = self.weight
+        if bars is not None:
+            weight = weight * np.isin(np.asarray(self.bar_of), list(bars))
+        return float(weight[mask].sum() / weight.sum())
 
 
 class _Tracked:
@@ -143,30 +152,62 @@ class _Tracked:
 
 def plan_from_map(points: np.ndarray, seed: int, rear_xy=(-0.5, 0.0)) -> dict:
     """The robot software's planning: segmentation, graph, route, RRT check, manoeuvres."""
+    world = map_structure(points, seed)
+    graph = world["graph"]
+    start = graph.nearest_node(np.asarray(rear_xy))
+    end = graph.farthest_node(graph.positions()[start])
+    return {**world, **plan_route(world, start, end, seed)}
+
+
+def map_structure(points: np.ndarray, seed: int) -> dict:
+    """Segmentation (Algorithm 3), the structure graph (Algorithm 4) and the free space of a
+    structure map in the robot's base frame; AraError if it holds no structure."""
     seg, outline, reason, steel_xy = segment_structure(PointCloud(points, "robot"), seed=seed)
     if seg is None:
         raise AraError(f"no structure in the map: {reason}")
     graph = build_graph(seg.clusters, outline)
-    start = graph.nearest_node(np.asarray(rear_xy))
-    end = graph.farthest_node(graph.positions()[start])
-    route = inspection_route(graph, start, end)
-    pos = graph.positions()
-    route_xy = np.array([pos[n] for n in route.order])
     steel = fine_outline(steel_xy)
-    free = FreeSpace(steel, footprint=WHEEL_AND_ARRAY)
     one_foot = FreeSpace(steel, footprint=replace(WHEEL_AND_ARRAY, foot_offset_m=0.0))
-    kinds = [_kind(graph, seg, n) for n in route.order]
-    plan = plan_inspection(route_xy, free, kinds)
-    rrt = [plan_member(free, a, b, RRTParams(seed=seed)) for a, b in plan.legs]
     return {
         "segmentation": seg,
         "graph": graph,
-        "route": route,
-        "free_space": free,
+        "steel": steel,
+        "free_space": FreeSpace(steel, footprint=WHEEL_AND_ARRAY),
         "feet_ok": lambda f, r: one_foot.valid_pose(*f) and one_foot.valid_pose(*r),
-        "plan": plan,
-        "rrt": rrt,
     }
+
+
+def plan_route(
+    world: dict,
+    start,
+    end,
+    seed: int,
+    tail=(),
+    end_lead: str | None = None,
+    centre_legs: bool = False,
+    end_past_m: float = 0.3,
+    lead_in_first: bool = False,
+) -> dict:
+    """The route from graph node `start` to `end` (Algorithm 5), then on through the points
+    `tail` ((k, 2), not graph nodes), its manoeuvres (`end_lead`, `centre_legs`, `end_past_m`
+    and `lead_in_first`: see `planners.inspection.plan_inspection`) and an RRT check of every
+    leg."""
+    graph, seg, free = world["graph"], world["segmentation"], world["free_space"]
+    route = inspection_route(graph, start, end)
+    pos = graph.positions()
+    route_xy = np.array([pos[n] for n in route.order] + [np.asarray(p, float) for p in tail])
+    kinds = [_kind(graph, seg, n) for n in route.order] + ["end"] * len(tail)
+    plan = plan_inspection(
+        route_xy,
+        free,
+        kinds,
+        end_lead=end_lead,
+        centre_legs=centre_legs,
+        end_past_m=end_past_m,
+        lead_in_first=lead_in_first,
+    )
+    rrt = [plan_member(free, a, b, RRTParams(seed=seed)) for a, b in plan.legs]
+    return {"route": route, "plan": plan, "rrt": rrt}
 
 
 def _kind(graph, seg, node) -> str:

@@ -5,10 +5,13 @@ a steel face must be hit there, by a steel geom; a point off the steel must not 
 """
 
 import json
+import math
 
 import mujoco
 import numpy as np
 import pytest
+import shapely
+import shapely.affinity
 from shapely.geometry import Point, Polygon
 
 from ara_sim import ConfigError
@@ -157,6 +160,26 @@ def test_bridge_is_longer_than_a_camera_view_and_has_a_height_change():
         assert len(parts) == 2
         assert parts[1]["z_top"] - parts[0]["z_top"] == pytest.approx(0.07)
         assert parts[1]["x_range"][1] - parts[0]["x_range"][0] > 3.0
+
+
+def test_bridge_bearing_stays_clear_of_the_other_parts_steel():
+    """Exact boxes: no non-steel piece overlaps a steel piece of the scene."""
+    for seed in range(4):
+        spec = build_scene("bridge", seed)
+
+        def box(piece):
+            (x, y, z), (hx, hy, hz) = piece.pos, piece.size
+            yaw = 2 * math.atan2(piece.quat[3], piece.quat[0])
+            rect = shapely.affinity.rotate(
+                shapely.box(x - hx, y - hy, x + hx, y + hy), yaw, origin=(x, y), use_radians=True
+            )
+            return rect, z - hz, z + hz
+
+        steel = [box(p) for p in spec.pieces if p.steel]
+        for bearing in (box(p) for p in spec.pieces if not p.steel):
+            for rect, lo, hi in steel:
+                overlap = bearing[0].intersection(rect).area
+                assert overlap < 1e-9 or hi <= bearing[1] + 1e-9 or lo >= bearing[2] - 1e-9
 
 
 def test_bad_parameters_are_refused():

@@ -1,0 +1,705 @@
+"""Scenario `bridge-span`: inspect a bridge span part by part, jumping where the parts meet.
+
+The span (`scenes.bridge`) is a truss of flat bars in parts; the next part lies `step_m` higher
+(or lower) across a splice. The robot software knows the span's axis (it faces along it at the
+start) and how many parts there are, and on arriving on each part it gets that part's structure
+map from a mapping front end (top-down Xtion scans over the part, `ara_sim.camera.
+structure_cloud`, in its base frame where it stands; what the scans see of the next part lies
+at another height and the segmentation keeps to the plane the robot stands on). Then, as in
+the inspect scenarios (`ara_sim.scenarios.inspect`): segmentation, graph, a covering route
+(Algorithm 5) from where it stands to a fixed end, an RRT check, drives and pivots.
+
+The route of every part but the last ends at the splice: its fixed end is the graph node at
+the part's far end (along the span's axis) whose route plans shortest, and it goes on to the
+*line-up*: out to the steel's end along the member through that node, then back, the rear foot
+leading, to where the front foot (and its camera) stands `STANDOFF_M` short of the end, facing
+the next part. There a jump mission (`SpliceJump`, a thin layer over
+`controllers.jump_mission.JumpMission`) looks at the splice with the depth camera, plans the
+walk-gait steps (`planners.jump`) and jumps, or refuses before any magnet changes. On the next
+part the robot is mapped again where it stands; the last part's route ends at its farthest
+node (as in inspect).
+
+`SpliceJump` departs from the plain mission in what it picks from the depth frame: the base is
+the level surface through z = 0 with the most steel just ahead under the robot's path (the
+ground beside a narrow member is level with it within a bar thickness), the target the nearest
+surface ahead across a path as wide as a foot (the plain mission's 0.6 m path takes the ground
+or a bearing between the members), and a plan whose last steps rely on the next member being
+as wide as what the camera saw of the splice (`planners.jump` assumes a target that runs out
+of view continues as wide as it was, a splice's transverse member included) has those steps
+replaced by a leap-frog along the member the front foot landed on: front ahead, rear in line
+behind it, front to the mobile spacing, each landing inside the seen target and IK-checked.
+
+Coverage is tracked on the truth over the whole run, as in inspect (per bar at its own height;
+driven over only on the steel the feet stand on). Success: every part's route completed and
+every jump landed (both feet on the next part's steel, ground truth), coverage >= 0.99, no
+fall, no safety violation, no guard intervention, no MuJoCo warning. A failed step ends the run
+in the state the failing layer leaves (a safe hold or a refused jump): the robot never goes on.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+import shapely
+
+from ara_sim.backends import make_backend
+from ara_sim.camera import structure_cloud
+from ara_sim.scenarios import RunOptions, outcome_header, register, session
+from ara_sim.scenarios.inspect import (
+    CAMERA_HZ,
+    CoverageTracker,
+    _record_plan,
+    map_structure,
+    plan_route,
+)
+from ara_sim.scenarios.jumps import LINE_SEARCH_ITERATIONS, extrinsics_error, fault_config
+from controllers.hardware import Command, MagnetMode, Observation
+from controllers.inspection import InspectionRun
+from controllers.jump_mission import JumpMission
+from controllers.kinematics import Foot
+from controllers.reach import IKReach
+from controllers.safety import Guarded, SafetyGuard
+from controllers.steer import RobotPose
+from perception.boundary import plane_basis
+from perception.errors import AraError
+from perception.planes import RansacConfig
+from planners.errors import MotionPlanError
+from planners.inspection import Drive, Pivot
+from planners.jump import JumpConfig as StepConfig
+from planners.jump import JumpPlan, Refusal, Step, plan_jump
+from planners.rrt import RRTParams, plan_member
+from planners.surfaces import (
+    FOOT_LENGTH_M,
+    FOOT_WIDTH_M,
+    choose_target,
+    foot_pose,
+    surfaces_from_cloud,
+)
+from scenes.bridge import BridgeParams, build_bridge
+
+MAX_TIME_S = 2400.0
+STANDOFF_M = 0.8  # the front foot's centre this far short of the splice: the camera sees it
+SETTLE_S = 1.0  # still in mobile mode before the jump mission looks
+SPACING_M = 0.5
+BESIDE_M = 0.235  # a rear foot beside the front one on the target: centres this far apart
+HOLD = Command(magnet_modes=(MagnetMode.UNTOUCHED, MagnetMode.UNTOUCHED))
+
+
+# --- robot software: the jump across a splice ------------------------------------------------
+
+
+def _base_on_path(surfaces, ahead_m: tuple[float, float] = (0.1, 0.9), tol_m: float = 0.02):
+    """The level surface through z = 0 with the most steel under the robot's path just ahead
+    (a foot wide), or None."""
+    strip = shapely.box(ahead_m[0], -FOOT_WIDTH_M / 2, ahead_m[1], FOOT_WIDTH_M / 2)
+    best, best_area = None, 0.0
+    for s in surfaces:
+        if s.normal[2] < np.cos(np.radians(10)) or abs(s.origin[2]) >= tol_m:
+            continue
+        ring = np.asarray(s.outline.exterior.coords)
+        u, v = _basis(s)
+        pts = s.origin + ring[:, :1] * u + ring[:, 1:2] * v
+        area = shapely.Polygon(pts[:, :2]).buffer(0).intersection(strip).area
+        if area > best_area:
+            best, best_area = s, area
+    return best
+
+
+def _basis(surface):
+    return plane_basis(surface.normal)
+
+
+class SpliceJump(JumpMission):
+    """`JumpMission` for a splice between narrow members (see the module docstring)."""
+
+    def _plan(self, obs: Observation) -> None:
+        frame = obs.depth
+        t = frame.camera_to_base
+        points = np.asarray(frame.points_camera_m, float) @ t[:3, :3].T + t[:3, 3]
+        if len(points) < 100:
+            self.refusal = Refusal("the depth frame holds almost no points")
+            return
+        start = time.perf_counter()
+        base = target = None
+        for band in self.ransac_bands_m:  # as the plain mission tries them
+            band_m, rms = band if isinstance(band, tuple) else (band, None)
+            extra = {} if rms is None else {"max_rms_ratio": rms}
+            ransac = RansacConfig(
+                distance_threshold_m=band_m, min_fraction=0.03, max_planes=4, **extra
+            )
+            surfaces = surfaces_from_cloud(
+                points, t, seed=self.seed, intrinsics=frame.intrinsics, ransac=ransac
+            )
+            base = _base_on_path(surfaces)
+            others = [s for s in surfaces if s is not base]
+            target = choose_target(others, path_half_width_m=FOOT_WIDTH_M / 2)
+            if base is not None and target is not None:
+                break
+        self.perception_wall_s = time.perf_counter() - start
+        if base is None:
+            self.refusal = Refusal("no steel seen ahead on the member the robot stands on")
+            return
+        if target is None:
+            self.refusal = Refusal("no steel surface ahead within reach height")
+            return
+        reach = IKReach(self.ik, self.config.approach_m)
+        result = plan_jump(base, target, reach)
+        if isinstance(result, Refusal):
+            self.refusal = result
+            return
+        result = onto_seen(result, target, reach)
+        if isinstance(result, Refusal):
+            self.refusal = result
+        else:
+            self.plan = result
+
+
+def onto_seen(plan: JumpPlan, seen, reach, cfg: StepConfig | None = None) -> JumpPlan | Refusal:
+    """`plan` with every landing inside what the camera saw of the target (`seen`).
+
+    A plan whose landings all lie inside it stands. Otherwise, from the foot placements before
+    the front first lands on the target: the front lands on its line far enough in that the
+    rear can follow in line behind it (no foot beside the other on a narrow member, where the
+    two housings clear each other by 1.5 cm), then the front steps to the mobile spacing; if no
+    such landing is in reach, the plan's own steps up to the first landing beyond what was seen
+    are kept and a leap-frog along the front's line follows (front ahead, rear in line behind
+    it, front to the mobile spacing).
+    """
+    cfg = cfg or StepConfig()
+
+    def fits(step: Step) -> bool:
+        return step.surface == 0 or seen.foot_fits(step.target, cfg.landing_margin_m)
+
+    bad = next((i for i, s in enumerate(plan.steps) if not fits(s)), None)
+    if bad is None:
+        return plan
+    first = next(
+        (i for i, s in enumerate(plan.steps) if s.swing == "front" and s.surface == 1), None
+    )
+    gathered = next(
+        (s.target for s in reversed(plan.steps[: first or 0]) if s.swing == "rear"), None
+    )
+    if first is not None and gathered is not None:
+        line = _Line(seen, plan.steps[first].target, cfg)
+        x0 = float(plan.steps[first].target[0, 3])
+        for ahead in np.arange(0.0, 0.36, 0.05):
+            f1 = line.pose(x0 + float(ahead))
+            if f1 is None or not _clear(f1, gathered) or not reach("front", gathered, f1):
+                continue
+            tail = line.follow(f1, reach)
+            if tail is not None:
+                return replace(plan, steps=(*plan.steps[:first], Step("front", f1, 1), *tail))
+    kept = _wider_beside(list(plan.steps[:bad]), seen, reach, cfg)
+    front = next((s.target for s in reversed(kept) if s.swing == "front" and s.surface == 1), None)
+    rear = next((s.target for s in reversed(kept) if s.swing == "rear"), None)
+    if front is None or rear is None:
+        return Refusal("the planned landings lie beyond the target the camera saw")
+    line = _Line(seen, front, cfg)
+    x0 = float(front[0, 3])
+    for ahead in (0.3, 0.25, 0.35, 0.2, 0.4):
+        f1 = line.pose(x0 + ahead)
+        if f1 is None or not _clear(f1, rear) or not reach("front", rear, f1):
+            continue
+        tail = line.follow(f1, reach)
+        if tail is not None:
+            return replace(plan, steps=(*kept, Step("front", f1, 1), *tail))
+    return Refusal("target out of reach: no steps along the member get both feet on it")
+
+
+def _wider_beside(steps: list[Step], seen, reach, cfg: StepConfig) -> list[Step]:
+    """A rear foot landing beside the front one on the target moved out across, where the
+    target and the arm allow: the planner's 1.5 cm between the housings is less than a landed
+    front foot's error (1.7 cm seen), and a rear foot pressed against it does not seat."""
+    out, front = [], None
+    for step in steps:
+        if step.swing == "front":
+            front = step.target
+        elif step.surface == 1 and front is not None:
+            d = step.target[:3, 3] - front[:3, 3]
+            if abs(d[0]) < 0.05 and FOOT_WIDTH_M < abs(d[1]) < BESIDE_M:
+                for dy in (BESIDE_M, (BESIDE_M + abs(d[1])) / 2):
+                    line = _Line(seen, front, cfg, y=float(front[1, 3] + np.sign(d[1]) * dy))
+                    moved = line.pose(float(step.target[0, 3]))
+                    if moved is not None and reach("rear", front, moved):
+                        step = Step("rear", moved, 1)
+                        break
+        out.append(step)
+    return out
+
+
+def _clear(a: np.ndarray, b: np.ndarray) -> bool:
+    d = np.abs(a[:3, 3] - b[:3, 3])
+    return d[0] >= FOOT_LENGTH_M + 0.01 or d[1] >= FOOT_WIDTH_M + 0.01
+
+
+class _Line:
+    """Foot poses on the seen target along the robot's heading, on the line of `through`."""
+
+    def __init__(self, seen, through: np.ndarray, cfg: StepConfig, y: float | None = None):
+        self.seen, self.cfg = seen, cfg
+        self.y = float(through[1, 3]) if y is None else y
+
+    def pose(self, x: float) -> np.ndarray | None:
+        s, n = self.seen, self.seen.normal
+        z = s.origin[2] - (n[0] * (x - s.origin[0]) + n[1] * (self.y - s.origin[1])) / n[2]
+        p = foot_pose(np.array([x, self.y, z]), np.array([1.0, 0.0, 0.0]), n)
+        return p if s.foot_fits(p, self.cfg.landing_margin_m) else None
+
+    def follow(self, front: np.ndarray, reach) -> list[Step] | None:
+        """The rear in line behind `front`, then the front to the mobile spacing ahead of it."""
+        xf = float(front[0, 3])
+        for gap in np.arange(self.cfg.min_separation_m, SPACING_M + 1e-9, 0.05):
+            rear = self.pose(xf - float(gap))
+            if rear is None or not _clear(rear, front) or not reach("rear", front, rear):
+                continue
+            sp = SPACING_M * float(rear[0, 0])
+            if abs(float(gap) - sp) < 1e-6:
+                return [Step("rear", rear, 1)]
+            ahead = self.pose(float(rear[0, 3]) + sp)
+            if ahead is not None and reach("front", rear, ahead):
+                return [Step("rear", rear, 1), Step("front", ahead, 1)]
+        return None
+
+
+# --- robot software: a span, part after part --------------------------------------------------
+
+
+def plan_part(points: np.ndarray, seed: int, rear_xy, last: bool) -> dict:
+    """A part's plan from its structure map (base frame where the robot stands: the span's
+    axis is +x): the route from the node nearest the rear foot to the farthest node (the last
+    part) or to the splice and on to the line-up (see the module docstring)."""
+    world = map_structure(points, seed)
+    graph = world["graph"]
+    start = graph.nearest_node(np.asarray(rear_xy, float))
+    if last:
+        end = graph.farthest_node(graph.positions()[start])
+        planned = plan_route(world, start, end, seed, centre_legs=True, lead_in_first=True)
+        return {**world, **planned, "line_up": None}
+    pos = graph.positions()
+    far = max(float(p[0]) for p in pos.values())
+    options = []
+    for node, p in pos.items():
+        if p[0] < far - 0.3:
+            continue
+        tail = _line_up(world["steel"], world["free_space"], np.asarray(p, float))
+        if tail is not None:
+            options.append((node, tail))
+    best, reasons = None, []
+    for node, tail in options:
+        front = tail[-1] + np.array([SPACING_M, 0.0])
+        try:
+            planned = plan_route(
+                world,
+                start,
+                node,
+                seed,
+                tail=tail,
+                end_lead="rear",
+                centre_legs=True,
+                lead_in_first=True,
+                end_past_m=0.0,
+            )
+        except MotionPlanError as exc:
+            # the robot gets there facing away from the splice: it turns round at the panel
+            # point behind the line-up
+            planned = _turned_round(world, start, node, seed, tail[0], front)
+            if planned is None:
+                reasons.append(str(exc))
+                continue
+        if best is None or planned["plan"].length_m < best["plan"].length_m:
+            best = {**planned, "line_up": front}
+    if best is None:
+        why = "; ".join(reasons) or "no member along the span's axis reaches the splice"
+        raise AraError(f"no route to the splice: {why}")
+    return {**world, **best}
+
+
+def _line_up(steel, free, node: np.ndarray, step_m: float = 0.01):
+    """The tail of a route ending at `node`: the steel's end along the span's axis (+x) on the
+    member through the node, then the rear foot's stop that leaves the front foot `STANDOFF_M`
+    short of that end; None if no member along the axis runs through the node."""
+
+    def end_from(p: np.ndarray) -> float | None:
+        if not steel.covers(shapely.Point(*p)):
+            return None
+        s = 0.0
+        while steel.covers(shapely.Point(p[0] + s + step_m, p[1])):
+            s += step_m
+        return s
+
+    s_end = end_from(node)
+    if s_end is None:
+        return None
+    # the member's centre line across the axis, halfway along the robot at the line-up
+    mid = node + np.array([s_end - STANDOFF_M - SPACING_M / 2, 0.0])
+    across = shapely.LineString([(mid[0], mid[1] - 0.5), (mid[0], mid[1] + 0.5)])
+    cut = steel.intersection(across)
+    pieces = [g for g in getattr(cut, "geoms", [cut]) if g.length > 0]
+    piece = min(pieces, key=lambda g: g.distance(shapely.Point(*mid)), default=None)
+    if piece is None or piece.distance(shapely.Point(*mid)) > 0.05:
+        return None
+    ys = np.asarray(piece.coords)[:, 1]
+    line_y = float(ys.mean())
+    if abs(line_y - node[1]) > 0.1:
+        return None
+    s_end = end_from(np.array([node[0], line_y]))
+    if s_end is None:
+        return None
+    end = np.array([node[0] + s_end, line_y])
+    rear = end - np.array([STANDOFF_M + SPACING_M, 0.0])
+    if not free.valid_pose(float(rear[0] + SPACING_M / 2), float(rear[1]), 0.0):
+        return None
+    return [end, rear]
+
+
+def _turned_round(world, start, node, seed: int, end: np.ndarray, front: np.ndarray):
+    """A route to `node` and out to the steel's `end` that ends facing away from it, driven on
+    back to the panel point behind the line-up, turned round there by two pivots about the
+    front foot (the rear onto the transverse member, then onto the member behind), and driven
+    front first to the line-up (`front`: where the front foot stops); None if there is none."""
+    steel, free = world["steel"], world["free_space"]
+    y = float(front[1])
+    turn = _panel_point(steel, front - np.array([SPACING_M, 0.0]), y)
+    if turn is None:
+        return None
+    m, side = turn
+    try:
+        planned = plan_route(
+            world,
+            start,
+            node,
+            seed,
+            tail=[end, m],
+            centre_legs=True,
+            lead_in_first=True,
+            end_past_m=0.0,
+        )
+    except MotionPlanError:
+        return None
+    plan = planned["plan"]
+    last = next((a for a in reversed(plan.actions) if isinstance(a, Drive)), None)
+    if last is None or last.lead != "front" or float(last.direction[0]) > -0.9:
+        return None
+    across = np.array([0.0, side])
+    poses = [  # (mid, yaw) after each manoeuvre
+        (m + 0.25 * across, -side * np.pi / 2),
+        (m - np.array([SPACING_M / 2, 0.0]), 0.0),
+        (front - np.array([SPACING_M / 2, 0.0]), 0.0),
+    ]
+    if not all(free.valid_pose(float(p[0]), float(p[1]), yaw) for p, yaw in poses):
+        return None
+    quarter = side * np.pi / 2  # rear from ahead of the front foot (+x) to across, then behind
+    extra = (
+        Pivot("front", quarter, m.copy(), m.copy(), across),
+        Pivot("front", quarter, m.copy(), m.copy(), np.array([1.0, 0.0])),
+        Drive("front", m.copy(), np.array([1.0, 0.0]), float(front[0] - m[0])),
+    )
+    legs = (*plan.legs, (m.copy(), front.copy()))
+    length = plan.length_m + float(front[0] - m[0])
+    plan = replace(plan, legs=legs, actions=(*plan.actions, *extra), length_m=length)
+    rrt = [*planned["rrt"], plan_member(free, m, front, RRTParams(seed=seed))]
+    return {**planned, "plan": plan, "rrt": rrt}
+
+
+def _panel_point(steel, behind: np.ndarray, y: float, reach_m: float = 0.6, step_m: float = 0.01):
+    """The nearest point on the line at `y`, at or behind `behind`, where a member leaves it
+    across (steel `reach_m` to one side): the middle of that member and the side (+1 / -1)."""
+    x = float(behind[0])
+    stop = float(steel.bounds[0])
+    while x > stop:
+        for side in (1.0, -1.0):
+            if steel.covers(shapely.LineString([(x, y), (x, y + side * reach_m)])):
+                lo = hi = x
+                while steel.covers(
+                    shapely.LineString([(lo - step_m, y), (lo - step_m, y + side * reach_m)])
+                ):
+                    lo -= step_m
+                while steel.covers(
+                    shapely.LineString([(hi + step_m, y), (hi + step_m, y + side * reach_m)])
+                ):
+                    hi += step_m
+                return np.array([(lo + hi) / 2, y]), side
+        x -= step_m
+    return None
+
+
+class SpanRun:
+    """The robot software across a span of `parts` parts: map, inspect, jump, map, inspect...
+
+    `mapper()` is the mapping front end: the structure map (N, 3) of the part the robot stands
+    on, in its base frame there. Commands go through `guard` (a controllers.safety.SafetyGuard)
+    by the caller; the inspection runs watch it as in inspect.
+    """
+
+    def __init__(self, parts: int, mapper, control_period_s: float, seed: int = 0, guard=None):
+        self.parts = parts
+        self.mapper = mapper
+        self.dt = control_period_s
+        self.seed = seed
+        self.guard = guard
+        self.part = 0
+        self.stage = "map"
+        self.plans: list[dict] = []  # one per part planned: the planning and its map points
+        self.runs: list = []  # the InspectionRun of each part
+        self.missions: list[SpliceJump] = []
+        self.parts_completed = 0
+        self.failed = False
+        self.reason = ""
+        self.events: list[tuple[float, str]] = []
+        self._since = 0.0
+        self._hold = HOLD
+
+    @property
+    def done(self) -> bool:
+        return self.failed or self.stage == "done"
+
+    @property
+    def succeeded(self) -> bool:
+        return self.stage == "done" and not self.failed
+
+    @property
+    def wants_depth(self) -> bool:
+        if self.stage == "jump":
+            return self.missions[-1].wants_depth
+        return True
+
+    @property
+    def pending(self):
+        return self.runs[-1].pending if self.stage == "inspect" else None
+
+    @pending.setter
+    def pending(self, value) -> None:
+        if self.runs:
+            self.runs[-1].pending = value
+
+    def _fail(self, obs: Observation, reason: str) -> None:
+        self.failed = True
+        self.reason = reason
+        self.events.append((obs.time_s, f"stopped: {reason}"))
+
+    def update(self, obs: Observation) -> Command:
+        if self.done:
+            return self._hold
+        if self.stage == "map":
+            return self._map(obs)
+        if self.stage == "inspect":
+            return self._inspect(obs)
+        if self.stage == "settle":
+            if obs.time_s - self._since >= SETTLE_S:
+                self.missions.append(SpliceJump(self.dt, seed=self.seed + 1000 * self.part))
+                self.stage = "jump"
+                self.events.append((obs.time_s, f"part {self.part}: jump mission"))
+            return self._hold
+        return self._jump(obs)
+
+    def _map(self, obs: Observation) -> Command:
+        points = self.mapper()
+        last = self.part == self.parts - 1
+        # where the rear foot is: from the arm's kinematics, the front foot at the origin
+        pose = RobotPose()
+        pose.update(obs)
+        rear = pose.foot(Foot.REAR)[:2]
+        try:
+            planning = plan_part(points, self.seed + 1000 * self.part, rear, last)
+        except AraError as exc:
+            self._fail(obs, f"part {self.part}: {exc}")
+            return self._hold
+        self.plans.append({**planning, "points": points})
+        run = InspectionRun(planning["plan"], planning["feet_ok"], self.dt, guard=self.guard)
+        self.runs.append(run)
+        self.stage = "inspect"
+        self.events.append((obs.time_s, f"part {self.part}: mapped and planned"))
+        return self._hold
+
+    def _inspect(self, obs: Observation) -> Command:
+        run = self.runs[-1]
+        cmd = run.update(obs)
+        if not run.done:
+            return cmd
+        self._hold = run._hold or HOLD
+        if run.failed:
+            self._fail(obs, f"part {self.part}: {run.reason}")
+            return cmd
+        self.parts_completed += 1
+        self.events.append((obs.time_s, f"part {self.part}: route completed"))
+        if self.part == self.parts - 1:
+            self.stage = "done"
+        else:
+            self.stage = "settle"
+            self._since = obs.time_s
+        return cmd
+
+    def _jump(self, obs: Observation) -> Command:
+        mission = self.missions[-1]
+        cmd = mission.update(obs)
+        if not mission.done:
+            return cmd
+        self._hold = cmd
+        if mission.outcome != "succeeded":
+            why = mission.refusal.reason if mission.refusal else mission.jump.abort_reason
+            self._fail(obs, f"jump from part {self.part} {mission.outcome}: {why}")
+            return cmd
+        self.events.append((obs.time_s, f"part {self.part}: jumped"))
+        self.part += 1
+        self.stage = "map"
+        return cmd
+
+
+# --- the twin side: the mapping front end, coverage, the verdict ------------------------------
+
+
+def _part_view(spec, k: int, pos: np.ndarray, yaw: float):
+    """The scene with part k's bars as the scan's extent and the robot's pose as the frame."""
+    truth = spec.truth
+    part = truth.extras["parts"][k]
+    bars = [b for b in truth.bars if b.id in set(part["bars"])]
+    surfaces = [
+        s for s in truth.steel_surfaces if abs(float(s.offset) - float(part["z_top"])) < 1e-6
+    ]
+    spawn = {"pos": [float(pos[0]), float(pos[1]), float(part["z_top"])], "yaw": float(yaw)}
+    return replace(spec, truth=replace(truth, bars=bars, steel_surfaces=surfaces, spawn=spawn))
+
+
+def _part_under(spec, twin) -> int:
+    """The part whose steel the front foot stands on (nearest in height)."""
+    z = float(twin.foot_pose(0)[0][2])
+    parts = spec.truth.extras["parts"]
+    return min(range(len(parts)), key=lambda k: abs(float(parts[k]["z_top"]) - z))
+
+
+def _on_part(spec, twin, k: int, foot: int, tol_m: float = 0.01) -> bool:
+    """Foot `foot` flat on part k's steel (ground truth)."""
+    z_top = float(spec.truth.extras["parts"][k]["z_top"])
+    pos, rot = twin.foot_pose(foot)
+    if rot[2, 2] < np.cos(np.radians(10)):
+        return False
+    return any(
+        s.contains(pos, tol_m)
+        for s in spec.truth.steel_surfaces
+        if abs(float(s.offset) - z_top) < 1e-6
+    )
+
+
+def run_bridge_span(options: RunOptions, params: BridgeParams | None = None) -> dict:
+    spec = build_bridge(options.seed, params)
+    parts = spec.truth.extras["parts"]
+    config = replace(fault_config(options), camera_rate_hz=CAMERA_HZ)
+    backend = make_backend(options.backend, spec, config)
+    twin = backend.twin
+    twin.model.opt.ls_iterations = max(int(twin.model.opt.ls_iterations), LINE_SEARCH_ITERATIONS)
+    if "extrinsics-off" in options.faults:
+        backend.camera.extrinsics_error = extrinsics_error(2.0, 0.01)
+    wall0 = time.perf_counter()
+    scans = []
+
+    def mapper() -> np.ndarray:
+        k = _part_under(spec, twin)
+        pos, rot = twin.foot_pose(0)
+        yaw = float(np.arctan2(rot[1, 0], rot[0, 0]))
+        view = _part_view(spec, k, pos, yaw)
+        scans.append(k)
+        return structure_cloud(view, seed=options.seed * 16 + len(scans))
+
+    guard = SafetyGuard()
+    run = SpanRun(len(parts), mapper, backend.control_period_s, options.seed, guard=guard)
+    guarded = Guarded(run, guard)
+    tracker = CoverageTracker(backend, spec)
+    with session(backend, options, "bridge-span") as recorder:
+        from ara_sim.runner import run_loop  # noqa: PLC0415
+
+        stats = run_loop(
+            backend, _SpanTracked(guarded, tracker, run, recorder), MAX_TIME_S, recorder
+        )
+        if recorder is not None:
+            for t, text in run.events:
+                recorder.log_transition(t, "bridge-span", text)
+    safety = backend.safety
+    warnings = backend.warnings()
+    covered = tracker.seen | tracker.driven
+    coverage = tracker.fraction(covered)
+    landed = [
+        all(_on_part(spec, twin, k + 1, f) for f in (0, 1)) if k + 1 == run.part else True
+        for k in range(len(run.missions))
+    ]
+    jumps_ok = sum(m.outcome == "succeeded" for m in run.missions) if all(landed) else 0
+    success = (
+        run.succeeded
+        and run.parts_completed == len(parts)
+        and coverage >= 0.99
+        and safety.falls == 0
+        and safety.total_violations == 0
+        and guard.total == 0
+        and warnings == 0
+        and not stats.timed_out
+    )
+    part_bars = [set(p["bars"]) for p in parts]
+    return {
+        **outcome_header("bridge-span", options, success, safety, guard),
+        "jumps_attempted": sum(m.jump is not None for m in run.missions),
+        "jumps_succeeded": jumps_ok,
+        "refused": sum(m.outcome == "refused" for m in run.missions),
+        "coverage": coverage,
+        "coverage_seen": tracker.fraction(tracker.seen),
+        "coverage_driven": tracker.fraction(tracker.driven),
+        "coverage_per_part": [tracker.fraction(covered, bars) for bars in part_bars],
+        "parts": len(parts),
+        "parts_completed": run.parts_completed,
+        "route_length_m": float(sum(p["route"].length for p in run.plans)),
+        "plan_length_m": float(sum(p["plan"].length_m for p in run.plans)),
+        "legs": sum(len(p["plan"].legs) for p in run.plans),
+        "pivots_planned": sum(p["plan"].pivots for p in run.plans),
+        "pivots_done": sum(r.pivots_done for r in run.runs),
+        "driven_m": float(sum(r.driven_m for r in run.runs)),
+        "jump_outcomes": [m.outcome for m in run.missions],
+        "jump_steps": [len(m.plan.steps) if m.plan else 0 for m in run.missions],
+        "outcome": "completed" if run.succeeded else ("stopped" if run.failed else "running"),
+        "reason": run.reason,
+        "mujoco_warnings": warnings,
+        "sim_time_s": stats.sim_time_s,
+        "wall_time_s": time.perf_counter() - wall0,
+        "timed_out": stats.timed_out,
+    }
+
+
+class _SpanTracked:
+    """The guarded span run with the coverage tracker watching each tick; each part's plan and
+    the switching decisions handed to the recorder."""
+
+    def __init__(self, controller, tracker: CoverageTracker, run: SpanRun, recorder=None):
+        self.controller = controller
+        self.tracker = tracker
+        self.run = run
+        self.recorder = recorder
+        self._logged = 0
+
+    @property
+    def done(self) -> bool:
+        return self.controller.done
+
+    @property
+    def wants_depth(self) -> bool:
+        return self.run.wants_depth
+
+    def update(self, obs):
+        self.tracker.update(obs)
+        command = self.controller.update(obs)
+        if self.recorder is not None:
+            while self._logged < len(self.run.plans):
+                planning = self.run.plans[self._logged]
+                _record_plan(self.recorder, planning["points"], planning)
+                self._logged += 1
+            pending = self.run.pending
+            if pending is not None:
+                self.run.pending = None
+                self.recorder.log_perception(pending[0], frame=pending[1])
+        return command
+
+
+@register(
+    "bridge-span",
+    "inspect a two-part truss span: map each part on arrival, drive its bars, jump the 7 cm splice",
+)
+def bridge_span(options: RunOptions) -> dict:
+    return run_bridge_span(options)

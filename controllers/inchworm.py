@@ -22,6 +22,12 @@ the surface it landed on. Driving ramps its speed up (a wheel step slips on low-
 steel). Once both feet are down the arm takes the joints that put both soles flat on one plane
 at the landed spacing, not the nominal home pose (the arm is then a closed chain).
 
+Each step's target is fixed when the step starts, from where the other foot actually landed (a
+foot lands a centimetre or so off its target): a foot landing beside the other keeps the side
+gap the plan had between them, and a target just out of the arm's reach from there (the step
+into the mobile spacing is at full stretch) is pulled in toward the other foot; the transfer
+then ends at the approach height if the clearance above the target is out of reach.
+
 A touch-down that does not come in time aborts: the foot goes back to where it lifted off and
 clamps there; nothing else is ever released. An array that touches but does not adhere (not
 steel) stops the jump where it is, both arrays touched: moving on could pry the base foot off.

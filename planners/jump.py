@@ -20,6 +20,10 @@ Two gaits, chosen by the angle between the base and target planes:
   reach the IK allows), landing only where a whole foot fits on steel. A target that runs out
   of the image's top edge ahead is assumed to continue (as in the cross gait).
 
+Between `both_gaits_deg` (10-45 deg) the other gait is tried when the one the angle chooses
+finds no plan (a 25-30 deg slope the cross gait cannot climb within reach, the walk gait can).
+In both gaits a rear foot landing beside the front lands on its own side of it first.
+
 Departures from the thesis: the target pose comes from the same safe area check as S_am
 (outline containment, holes included) and must also leave room for the whole robot in its
 mobile configuration; every step's reach is checked with the robot's IK (the `reach` callable)

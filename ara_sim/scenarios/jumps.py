@@ -3,10 +3,9 @@
 `jump-perpendicular`: from a floor slab onto a perpendicular wall slab. Success: both feet end
 on the target face (ground truth: on its plane and inside its outline, soles facing out), in
 mobile mode, with no fall, no safety violation and no physics warning; a refusal of a feasible
-target is a failure. The walk-gait fixtures (`step-down`, `step-up`, `gap`) are not registered
-yet: their plans are built (planners.jump) but not yet executed reliably (the side-by-side
-gather seats its foot badly: the arm is near its yaw joints' stops; see the closing note of
-issue 5). `run_jump` also runs `jump-random`'s worlds (`ara_sim.scenarios.jump_random`).
+target is a failure. `jump-step-up`, `jump-step-down` and `jump-gap` are the walk-gait fixtures
+(feet side by side across the edge), scored the same way. `run_jump` also runs `jump-random`'s
+worlds (`ara_sim.scenarios.jump_random`).
 
 A jump world's solver gets `LINE_SEARCH_ITERATIONS` for its Newton line search (the twin's
 default is 10): when a touched array presses its foot off the wheels (a stiff lift equality

@@ -111,12 +111,6 @@ def _regression() -> dict:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured 18/20, 0 falls (every infeasible target refused; one feasible wall stops "
-    "safely when the base foot starts to peel, one noisy frame shows no target: the closing "
-    "note of issue 5), below the issue's 19/20",
-)
 def test_twenty_random_jumps_no_fall():
     summary = _regression()
     assert summary["trials"] == REGRESSION_TRIALS

@@ -32,14 +32,12 @@ def test_faults_complete_or_stop_safely(fault):
         assert result["reason"] and (mobile or held), result
 
 
-# one trial of each of the other jump scenarios; step-up lands on 4 of seeds 0-11 (issue 5's
-# notes: the others stop safely), so its regression guard is a seed that lands
+# one trial of each of the other jump scenarios (step-up seed 3 landed its rear foot on the
+# front foot's edge, tilted, before the executor kept the planned side gap)
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "name, seed", [("jump-step-down", JUMP_SEED), ("jump-gap", JUMP_SEED), ("jump-step-up", 0)]
-)
-def test_other_jumps_land_both_feet_on_the_target(name, seed):
-    result = get(name).run(RunOptions(seed=seed))
+@pytest.mark.parametrize("name", ["jump-step-down", "jump-gap", "jump-step-up"])
+def test_other_jumps_land_both_feet_on_the_target(name):
+    result = get(name).run(RunOptions(seed=JUMP_SEED))
     assert result["success"], result
     assert result["feet_on_target"] == [True, True] and result["modes"] == ["untouched"] * 2
     assert result["falls"] == 0 and result["safety_violations"] == 0

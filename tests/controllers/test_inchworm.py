@@ -100,3 +100,66 @@ def test_the_first_transfer_keeps_the_foot_out_of_the_floor_and_the_wall(wall_pl
             assert np.all(pts[over_floor, 2] > 0.0)
             assert np.all(pts[:, 0] < WALL_X_M)
         q = q_next
+
+
+def _level_pose(x: float, y: float, z: float = 0.0) -> np.ndarray:
+    pose = np.eye(4)
+    pose[:3, 3] = [x, y, z]
+    return pose
+
+
+def _walk_plan(steps, base_half_width: float = 0.4):
+    from planners.jump import JumpPlan, Step
+
+    w = base_half_width
+    base = _plate([0, 0, 1], [0, 0, 0], [[-1, -w, 0], [1.0, -w, 0], [1.0, w, 0], [-1, w, 0]])
+    target = _plate(
+        [0, 0, 1],
+        [1.5, 0, 0.07],
+        [[1.0, -0.4, 0.07], [2, -0.4, 0.07], [2, 0.4, 0.07], [1.0, 0.4, 0.07]],
+    )
+    return JumpPlan("walk", 0.5, tuple(Step(*s) for s in steps), target, base)
+
+
+@pytest.fixture(scope="module")
+def ik():
+    return ArmIK()
+
+
+@pytest.mark.parametrize("drift", [0.012, -0.012])
+def test_a_foot_landing_beside_the_other_keeps_the_planned_side_gap(ik, drift):
+    # the rear gathers beside the front (0.205 m across, 1.5 cm between the housings), but the
+    # front stands `drift` off its planned place: toward the rear's target the gap is kept (the
+    # target moves across with the front), away from it the plan's target stands
+    plan = _walk_plan([("rear", _level_pose(0.5, 0.205), 0)])
+    jump = InchwormJump(plan, 0.02, ik)
+    jump.pose[Foot.FRONT] = _level_pose(0.5, drift)
+    goal = jump.goal
+    expected_y = drift + 0.205 if drift > 0 else 0.205
+    assert goal[:3, 3] == pytest.approx([0.5, expected_y, 0.0], abs=1e-9)
+    assert goal[:3, :3] == pytest.approx(np.eye(3), abs=1e-12)
+
+
+def test_a_side_gap_is_not_kept_off_the_steel(ik):
+    # the base ends 0.31 m across: the rear moved 1.2 cm farther out would overhang its edge
+    plan = _walk_plan([("rear", _level_pose(0.5, 0.205), 0)], base_half_width=0.31)
+    jump = InchwormJump(plan, 0.02, ik)
+    jump.pose[Foot.FRONT] = _level_pose(0.5, 0.012)
+    assert jump.goal[:3, 3] == pytest.approx([0.5, 0.205, 0.0], abs=1e-9)
+
+
+def test_a_step_out_of_reach_by_millimetres_is_pulled_in_toward_the_other_foot(ik):
+    # the front steps to the mobile spacing, 0.5 m ahead of where the rear was planned (the arm
+    # straight between the pillars); the rear landed 6 mm short of its target
+    plan = _walk_plan([("front", _level_pose(1.5, 0.0, 0.07), 1)])
+    jump = InchwormJump(plan, 0.02, ik)
+    jump._planned[Foot.REAR] = _level_pose(1.0, 0.0, 0.07)
+    jump.pose[Foot.REAR] = _level_pose(0.994, 0.0, 0.07)
+    reach = IKReach(ik)
+    assert not reach("front", jump.pose[Foot.REAR], plan.steps[0].target)
+    goal = jump.goal
+    moved = plan.steps[0].target[:3, 3] - goal[:3, 3]
+    # along the line to the other foot, on the face, by more than the excess, at most 1.5 cm
+    assert moved[1:] == pytest.approx([0.0, 0.0], abs=1e-9)
+    assert 0.006 < moved[0] <= jump.cfg.pull_in_m + 1e-9
+    assert reach("front", jump.pose[Foot.REAR], goal)

@@ -6,6 +6,12 @@ passes that test, and the robot would drive into the gap. This check looks at th
 foot wide from the base origin to the foot pose: the visible points in it must lie on the base
 plane (within a height tolerance) with no stretch along it longer than `max_gap_m` left empty.
 The stretch nearest the robot that the camera cannot see is trusted, as in the thesis.
+
+The gaps are measured in lanes about `lane_m` wide across the corridor, each on its own: steel
+missing down one side of the corridor (a bar that jogs sideways) leaves every position along
+it filled by the other side's points, and only a lane there sees the hole. A lane's own unseen
+near stretch is trusted only as far as the corridor's (plus one gap): a lane first seen far
+beyond the rest starts over air.
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ def corridor_clear(
     height_tolerance_m: float = 0.015,
     max_gap_m: float = 0.05,
     max_off_plane: float = 0.02,
+    lane_m: float = 0.04,
 ) -> CorridorCheck:
     """Whether the corridor of `width_m` from (0, 0) to `target_xy` (2,) is continuous steel."""
     target = np.asarray(target_xy, dtype=np.float64).reshape(2)
@@ -47,9 +54,16 @@ def corridor_clear(
     inside = (s > 0) & (s <= length) & (np.abs(pts[:, :2] @ n) <= width_m / 2)
     if not inside.any():
         return CorridorCheck(False, 0, 0.0, length, length)
-    s_in = np.sort(s[inside])
+    seen_from = float(s[inside].min())
     off = float(np.mean(np.abs(pts[inside, 2] - base_height_m) > height_tolerance_m))
-    gaps = np.diff(np.concatenate([s_in, [length]]))
-    largest = float(gaps.max()) if gaps.size else 0.0
+    lanes = max(1, round(width_m / lane_m))
+    lane = np.minimum(
+        ((pts[inside, :2] @ n + width_m / 2) / width_m * lanes).astype(int), lanes - 1
+    )
+    largest = 0.0
+    for k in range(lanes):
+        s_lane = np.sort(s[inside][lane == k])
+        ends = np.concatenate([[seen_from], s_lane, [length]])
+        largest = max(largest, float(np.diff(ends).max()))
     clear = off <= max_off_plane and largest <= max_gap_m
-    return CorridorCheck(clear, int(inside.sum()), off, largest, float(s_in[0]))
+    return CorridorCheck(clear, int(inside.sum()), off, largest, seen_from)

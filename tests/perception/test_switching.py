@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import shapely
 from shapely.geometry import box
 
 from perception.cloud import PointCloud
+from perception.corridor import corridor_clear
 from perception.switching import decide_from_camera, switching_decision
 from tests.perception.synthetic import Surface, camera_to_base, render
 
@@ -41,6 +43,35 @@ def test_flange_beyond_a_gap_is_not_drivable():
     d = decide_from_camera(_frame([start, target, ground]), T)
     assert d.height_ok and d.area_available
     assert not d.corridor.clear and not d.S
+
+
+def _grid_on(steel, spacing=0.004):
+    g = np.mgrid[-0.5:1.6:spacing, -0.6:1.0:spacing].reshape(2, -1).T + 0.001
+    return g[shapely.contains_xy(steel, *g.T)]
+
+
+@pytest.mark.parametrize("jog_m", [0.0, 0.05, 0.10, 0.15])
+def test_corridor_is_clear_exactly_when_it_lies_on_the_steel(jog_m):
+    """A bar that jogs sideways at x = 0.45: every position along the corridor still has points
+    (on its other side); the truth is how much of the corridor's rectangle is off the steel."""
+    steel = box(-0.5, -0.15, 0.45, 0.15).union(box(0.45, -0.15 + jog_m, 1.5, 0.15 + jog_m))
+    xy = _grid_on(steel)
+    width, target = 0.19, np.array([1.0, 0.0])
+    check = corridor_clear(np.c_[xy, np.zeros(len(xy))], target, width)
+    off_width_m = box(0.0, -width / 2, 1.0, width / 2).difference(steel).area / 0.55
+    if off_width_m < 1e-9:
+        assert check.clear
+    else:  # a strip as wide as a lane (4 cm) or more off the steel is seen
+        assert off_width_m >= 0.04 and not check.clear and check.largest_gap_m > 0.05
+
+
+def test_a_lane_first_seen_far_beyond_the_rest_starts_over_air():
+    """One side of the corridor has steel only from 0.6 m on: its near half-metre is air, not
+    a stretch the camera could not see."""
+    steel = box(0.1, -0.15, 1.5, 0.0).union(box(0.6, 0.0, 1.5, 0.15))
+    xy = _grid_on(steel)
+    check = corridor_clear(np.c_[xy, np.zeros(len(xy))], np.array([1.0, 0.0]), 0.19)
+    assert not check.clear and check.largest_gap_m > 0.4
 
 
 def test_strip_too_narrow_for_the_foot():

@@ -71,10 +71,15 @@ class TrialStore:
             return {}
         done: dict[int, dict] = {}
         kept = []
-        for line in self.path.read_text().splitlines(keepends=True):
+        try:
+            lines = self.path.read_bytes().splitlines(keepends=True)
+        except OSError as exc:
+            raise OutputError(f"cannot read {self.path}: {exc.strerror}") from None
+        for raw in lines:
             try:
+                line = raw.decode("utf-8")
                 trial = json.loads(line) if line.endswith("\n") else None
-            except ValueError:
+            except (UnicodeDecodeError, ValueError):
                 trial = None
             if (
                 isinstance(trial, dict)

@@ -1,8 +1,10 @@
 """`ara-sim report DIR -o OUT`: a Markdown summary and PNG plots of batch results.
 
 DIR is a batch `--out` directory (it holds `trials.jsonl`) or a directory whose subdirectories
-are (searched recursively); trials are grouped by scenario. The summary is recomputed from the
-trial lines themselves (`batch.summarize`), so an unfinished batch is reported as far as it got.
+are (searched recursively); trials are grouped by scenario, backend and faults (each batch's
+`batch.json`), a trial counted once however many copies of its batch DIR holds. The summary is
+recomputed from the trial lines themselves (`batch.summarize`), so an unfinished batch is
+reported as far as it got.
 OUT (a directory) receives `report.md` and the plots: success rate with Wilson 95 % intervals
 per scenario, failure reasons, and, when the trial results carry them, jump durations [s] and
 perception and IK timings [ms]. Every file is written whole or not at all.
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import re
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -21,7 +24,7 @@ from matplotlib.figure import Figure
 
 from ara_sim import ConfigError, OutputError
 from ara_sim.batch import BatchConfig, summarize
-from ara_sim.batch_store import SUMMARY_FILE, TRIALS_FILE
+from ara_sim.batch_store import META_FILE, SUMMARY_FILE, TRIALS_FILE
 from ara_sim.outputs import atomic_path, write_text_atomic
 
 JUMP_DURATION = re.compile(r"jump.*(duration|time)[^.]*_s$")
@@ -39,30 +42,89 @@ def _is_trial(trial) -> bool:
             for k in ("index", "seed")
         )
         and isinstance(trial.get("success"), bool)
+        and isinstance(trial.get("failure_reason"), str | None)
     )
 
 
-def load_trials(directory: str | Path) -> dict[str, list[dict]]:
-    """Every trial under `directory`, by scenario; raises ConfigError when there is none."""
+def _read_json(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ConfigError(f"{path} is unreadable: {exc}") from None
+
+
+def _batch_label(directory: Path, trials: list[dict]) -> str:
+    """The row a batch's trials go to: the scenario, with its backend and faults when the batch
+    had them (from its `batch.json`; a batch written before it kept them ran on sim, no faults)."""
+    meta_path = directory / META_FILE
+    meta = _read_json(meta_path) if meta_path.exists() else {}
+    if not isinstance(meta, dict):
+        raise ConfigError(f"{meta_path} is not a batch's meta (a JSON object)")
+    scenario = meta.get("scenario") or trials[0].get("scenario") or directory.name
+    label = str(scenario)
+    if meta.get("backend") not in (None, "sim"):
+        label += f" on {meta['backend']}"
+    if meta.get("faults"):
+        label += f" with {'+'.join(sorted(map(str, meta['faults'])))}"
+    return label
+
+
+def _trial_lines(path: Path) -> list[dict]:
+    """The trials of one `trials.jsonl`. Only its last line may be cut short (an interrupted
+    write, without its newline); any other line that is not a trial record is an error."""
+    try:
+        lines = path.read_bytes().splitlines(keepends=True)
+    except OSError as exc:
+        raise ConfigError(f"cannot read {path}: {exc.strerror}") from None
+    trials = []
+    for number, raw in enumerate(lines, 1):
+        try:
+            trial = json.loads(raw.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError):
+            if number == len(lines) and not raw.endswith(b"\n"):
+                continue  # the line an interruption cut short: its trial never finished
+            raise ConfigError(
+                f"{path}:{number}: not JSON (a damaged file: rerun the batch with the same "
+                "--out and it runs that trial again)"
+            ) from None
+        if not _is_trial(trial):
+            raise ConfigError(
+                f"{path}:{number}: not a trial record (a JSON object with an integer "
+                "'index' and 'seed', a true/false 'success' and a text 'failure_reason')"
+            )
+        trials.append(trial)
+    return trials
+
+
+def load_trials(directory: str | Path) -> tuple[dict[str, list[dict]], int]:
+    """Every trial under `directory` by batch label (`_batch_label`), and how many repeated
+    trials were left out (the same trial seed under the same label, e.g. a copied batch
+    directory: counted once). A finished batch's lines beyond its summary's trial count (left
+    from a larger earlier run in the same `--out`) are not its trials. Raises ConfigError when
+    there is no trial."""
     root = Path(directory)
     if not root.is_dir():
         raise ConfigError(f"{root} is not a directory of batch results")
-    by_scenario: dict[str, dict[tuple, dict]] = defaultdict(dict)
+    by_label: dict[str, dict[int, dict]] = defaultdict(dict)
+    repeated = 0
     files = sorted(root.rglob(TRIALS_FILE))
     for path in files:
-        for number, line in enumerate(path.read_text().splitlines(), 1):
-            try:
-                trial = json.loads(line)
-            except ValueError:
-                continue  # a line cut short by an interruption
-            if not _is_trial(trial):
-                raise ConfigError(
-                    f"{path}:{number}: not a trial record (a JSON object with an integer "
-                    "'index' and 'seed' and a true/false 'success')"
-                )
-            key = (str(path.parent), trial["index"])
-            by_scenario[str(trial.get("scenario", path.parent.name))].setdefault(key, trial)
-    if not by_scenario:
+        trials = _trial_lines(path)
+        if not trials:
+            continue
+        summary_path = path.parent / SUMMARY_FILE
+        if summary_path.exists():
+            count = _read_json(summary_path)
+            count = count.get("trials") if isinstance(count, dict) else None
+            if isinstance(count, int):
+                trials = [t for t in trials if t["index"] < count]
+        label = _batch_label(path.parent, trials)
+        for trial in trials:
+            if trial["seed"] in by_label[label]:
+                repeated += 1
+            else:
+                by_label[label][trial["seed"]] = trial
+    if not any(by_label.values()):
         where = (
             f"{len(files)} {TRIALS_FILE} file(s) without trials" if files else f"no {TRIALS_FILE}"
         )
@@ -70,7 +132,8 @@ def load_trials(directory: str | Path) -> dict[str, list[dict]]:
             f"{root} holds no batch results ({where}; make some with "
             "'ara-sim batch SCENARIO --trials N --out DIR')"
         )
-    return {name: list(trials.values()) for name, trials in sorted(by_scenario.items())}
+    grouped = {name: list(t.values()) for name, t in sorted(by_label.items()) if t}
+    return grouped, repeated
 
 
 def collect(trial: dict, pattern: re.Pattern, prefix: str = "") -> list[float]:
@@ -86,7 +149,9 @@ def collect(trial: dict, pattern: re.Pattern, prefix: str = "") -> list[float]:
         elif pattern.search(path):
             values = value if isinstance(value, list) else [value]
             found += [
-                float(v) for v in values if isinstance(v, int | float) and not isinstance(v, bool)
+                float(v)
+                for v in values
+                if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
             ]
     return found
 
@@ -106,7 +171,9 @@ def _success_plot(summaries: dict[str, dict], path: Path) -> None:
     fig = Figure(figsize=(max(4.0, 1.2 * len(names) + 2), 3.5))
     ax = fig.subplots()
     x = np.arange(len(names))
-    ax.errorbar(x, rate, yerr=[rate - low, high - rate], fmt="o", capsize=6)
+    # a rate of 0 or 1 is its interval's end up to rounding: no negative error bar
+    yerr = [np.maximum(rate - low, 0.0), np.maximum(high - rate, 0.0)]
+    ax.errorbar(x, rate, yerr=yerr, fmt="o", capsize=6)
     ax.set_xticks(x, [f"{n}\n(n={summaries[n]['trials']})" for n in names])
     ax.set_ylim(min(0.0, float(low.min()) - 0.05), 1.02)
     ax.set_ylabel("success rate")
@@ -160,7 +227,7 @@ def _stats_rows(series: dict[str, list[float]], unit: str) -> list[str]:
 
 def build_report(directory: str | Path, out: str | Path) -> tuple[Path, list[str]]:
     """Write OUT/report.md and its PNGs; returns the Markdown file's path and the plots' names."""
-    trials = load_trials(directory)
+    trials, repeated = load_trials(directory)
     out_dir = Path(out)
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"-o {out_dir} exists and is not a directory")
@@ -187,6 +254,11 @@ def build_report(directory: str | Path, out: str | Path) -> tuple[Path, list[str
         for p in sorted(Path(directory).rglob(TRIALS_FILE))
         if not (p.parent / SUMMARY_FILE).exists()
     ]
+    if repeated:
+        lines += [
+            "",
+            f"{repeated} repeated trial(s) (the same seed under the same row) counted once.",
+        ]
     if unfinished:
         lines += [
             "",

@@ -151,7 +151,9 @@ def test_interrupted_batch_resumes_to_exactly_n_trials(tmp_path):
     assert 2 <= len(before) < 5
     with (out / "trials.jsonl").open("a") as f:
         f.write('{"index": 3, "seed": 5}\n')  # a whole line, but not a finished trial
-        f.write('{"index": 4, "success": tr')  # a line cut short by a kill
+    with (out / "trials.jsonl").open("ab") as f:
+        f.write(b'{"index": 2, "reason": "\xff"}\n')  # a damaged line, not UTF-8
+        f.write(b'{"index": 4, "success": tr')  # a line cut short by a kill
     again = cli(
         "batch", "drive-wall", "--trials", "5", "--workers", "2", "--out", str(out), "--json"
     )

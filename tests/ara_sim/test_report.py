@@ -148,3 +148,56 @@ def test_a_line_that_is_not_a_trial_is_one_line_and_writes_nothing(tmp_path, cap
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
     assert "trials.jsonl:3" in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
+
+
+def _batch(directory, trials, **meta):
+    _write_trials(directory, trials)
+    meta = {"scenario": "jump-random", "seed": 0, "backend": "sim", "faults": [], **meta}
+    (directory / "batch.json").write_text(json.dumps(meta))
+
+
+def test_batches_with_other_faults_or_backends_are_rows_of_their_own(tmp_path):
+    _batch(tmp_path / "runs" / "plain", _jump_trials(10, failures=0))
+    weak = _jump_trials(10, failures=10)
+    _batch(tmp_path / "runs" / "weak", weak, faults=["weak-magnet", "depth-noise"])
+    _batch(tmp_path / "runs" / "serial", _jump_trials(4, failures=1), backend="serial")
+    md = build_report(tmp_path / "runs", tmp_path / "out")[0].read_text()
+    assert _table_row(md, "jump-random")[1:3] == ["10", "10"]
+    assert _table_row(md, "jump-random with depth-noise+weak-magnet")[1:3] == ["10", "0"]
+    assert _table_row(md, "jump-random on serial")[1:3] == ["4", "3"]
+
+
+def test_a_copied_batch_and_lines_beyond_a_finished_batch_count_once(tmp_path):
+    trials = _jump_trials(6, failures=2)
+    _batch(tmp_path / "runs" / "a", trials)
+    _batch(tmp_path / "runs" / "b", trials)  # the same batch copied
+    (tmp_path / "runs" / "b" / "summary.json").write_text(json.dumps({"trials": 6}))
+    # rerun smaller in the same --out: the summary says 3; lines 3-5 are an earlier run's
+    other = [{**t, "seed": 2000 + t["index"]} for t in _jump_trials(6, failures=0)]
+    _batch(tmp_path / "runs" / "c", other, seed=7)
+    (tmp_path / "runs" / "c" / "summary.json").write_text(json.dumps({"trials": 3}))
+    md = build_report(tmp_path / "runs", tmp_path / "out")[0].read_text()
+    # a and b are one batch of 6 (4 successes), c one of 3 (3)
+    assert _table_row(md, "jump-random")[1:3] == ["9", "7"]
+    assert "6 repeated trial(s)" in md
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        lambda text: text.replace('"seed": 1001', '"se', 1),  # a damaged line mid-file
+        lambda text: text.replace('"slipped"', '"\xff"', 1).encode("latin-1"),  # not UTF-8
+        lambda text: text.replace('"slipped"', '["slipped"]', 1),  # a reason that is a list
+    ],
+)
+def test_a_damaged_trials_file_is_one_line_and_writes_nothing(tmp_path, capsys, damage):
+    runs = tmp_path / "runs"
+    _write_trials(runs, _jump_trials(4, failures=2))
+    path = runs / "trials.jsonl"
+    damaged = damage(path.read_text())
+    path.write_bytes(damaged if isinstance(damaged, bytes) else damaged.encode())
+    code = main(["report", str(runs), "-o", str(tmp_path / "out")])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert "trials.jsonl:" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()

@@ -4,9 +4,12 @@ Step 23 of Algorithm 5 of the thesis ("find a set of edges whose sum is shortest
 vertices in S_mov to even vertices"), solved two ways:
 
 - `tjoin_sparse`: sparse blossom matching (PyMatching) on the member graph itself, with the
-  terminals as detection events; no metric closure, near-linear in practice. PyMatching scales
-  weights to integers internally (about 2^24 levels of the largest weight), so on float weights
-  the result is optimal to that resolution.
+  terminals as detection events; no metric closure, near-linear in practice. PyMatching turns
+  weights into integers relative to the largest (and refuses any above 2^24 - 1), so the lengths
+  are scaled to a largest of 2^20 first, and where the longest member is more than
+  `SPARSE_MAX_RATIO` times the shortest the closure below solves it instead: on random
+  12-node graphs the two agreed up to a ratio of 1e4 and PyMatching's join came out longer in
+  1 of 100 at 1e5, 4 at 1e6, a third at 1e7.
 - `tjoin_closure`: the classic route (as the postman_problems package does): Dijkstra from every
   terminal, minimum-weight perfect matching on the metric closure with networkx, paths toggled
   into the join. Exact, slow; the cross-check and the benchmark's peer.
@@ -25,16 +28,22 @@ from scipy.sparse import csc_matrix
 
 from planners.edge_list import EdgeList
 
+SPARSE_MAX_RATIO = 1e3  # longest over shortest member PyMatching is trusted with
+SPARSE_TOP_WEIGHT = 2.0**20  # the longest member's weight handed to PyMatching
+
 
 def tjoin_sparse(edges: EdgeList, terminals: np.ndarray) -> np.ndarray:
     """Members of a minimum-weight T-join, T = nodes where `terminals` (shape (n,) bool) is set."""
     m = edges.num_members
     if not terminals.any():
         return np.zeros(m, bool)
+    longest = float(edges.length.max())
+    if longest > SPARSE_MAX_RATIO * float(edges.length.min()):
+        return tjoin_closure(edges, terminals)
     rows = np.concatenate([edges.u, edges.v])
     cols = np.concatenate([np.arange(m), np.arange(m)])
     check = csc_matrix((np.ones(2 * m, np.uint8), (rows, cols)), shape=(edges.num_nodes, m))
-    matching = pymatching.Matching(check, weights=edges.length)
+    matching = pymatching.Matching(check, weights=edges.length * (SPARSE_TOP_WEIGHT / longest))
     return matching.decode(terminals.astype(np.uint8)).astype(bool)
 
 

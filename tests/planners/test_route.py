@@ -93,6 +93,20 @@ def test_exact_on_float_weights_matches_closure(case):
 
 
 @settings(SETTINGS, max_examples=100)
+@given(multigraphs(), st.sampled_from([1e-6, 1e3, 1e6, 2e7]), st.data())
+def test_exact_on_lengths_of_any_range_equals_brute_force(case, big, data):
+    """Members from micrometres to beyond PyMatching's largest weight (2^24 - 1): one member
+    `big` times the unit, the rest 0.1-1 units (a length in mm among km, say)."""
+    members, s, t = case
+    k = data.draw(st.integers(0, len(members) - 1))
+    members = [(a, b, big if j == k else w / 20.0) for j, (a, b, w) in enumerate(members)]
+    result = inspection_route(members, s, t)
+    check_walk(members, result, s, t)
+    assert result.exact
+    assert result.length == pytest.approx(brute_force_length(members, s, t), rel=1e-12)
+
+
+@settings(SETTINGS, max_examples=100)
 @given(multigraphs())
 def test_thesis_method_is_a_valid_walk_never_shorter(case):
     members, s, t = case

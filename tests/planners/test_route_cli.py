@@ -64,7 +64,7 @@ def test_bad_csv_is_one_line_nonzero_exit(tmp_path, capsys, text, message):
     path = write(tmp_path, text)
     code = main(["route", path, "--start", "A", "--end", "B"])
     err = capsys.readouterr().err
-    assert code != 0
+    assert code == 2
     assert err.count("\n") == 1 and message in err
     if message != "disconnected":
         with pytest.raises(GraphError):

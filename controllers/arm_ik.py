@@ -12,12 +12,13 @@ so each iteration's QP is a 6-variable quadratic with box bounds: `reach()` asse
 the same mink tasks (the H and c `mink.solve_ik` would build) and solves it with `box_qp`, an
 exact active-set method, without qpsolvers' overhead per iteration. Departures from running
 `step()` to convergence, each measured on poses of random joint vectors and on every reach
-query of 40 `jump-random` trials: the step bound (full Gauss-Newton steps of up to 4 rad
-wandered across branches on stretched targets; bounded, more of the poses are found), a seed
-given up once its error has not improved for `reach_stall_iterations` (a failing seed used to
-run all 120 iterations: about 9 in 10 of the offline iterations), and the best iterate returned
-rather than the last (a stalled arm hovering at the tolerance was in or out by the iteration
-the budget ended on).
+query of 40 `jump-random` trials: the step bound, and a step kept only if it lowers the task's
+weighted error (else halved, up to `reach_halvings` times; none lowers it: a local minimum,
+the seed ends): full Gauss-Newton steps of up to 4 rad wandered across branches or cycled
+between two poses around a reachable target, found or not by the iteration the budget ended
+on; a seed also ends once its error has not improved 1 % for `reach_stall_iterations` (a
+failing seed ran all 120 iterations: about 9 in 10 of the offline iterations); the result is
+the best iterate, not the last.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ class IKConfig:
     solver: str = "daqp"
     reach_step_rad: float = 0.5  # reach(): at most this per joint and iteration
     reach_stall_iterations: int = 12  # reach(): a seed ends after this many without 1 % better
+    reach_halvings: int = 4  # reach(): a step that does not lower the error is halved this often
 
 
 @dataclass(frozen=True)
@@ -202,9 +204,10 @@ class ArmIK:
     ) -> ReachResult:
         """Run the IK to convergence from q0; reachable if it gets within the tolerances.
 
-        Iterates until within a quarter of the tolerances, `iterations` are spent, or the
-        error (the larger of its position and angle parts, each over its tolerance) has not
-        improved by 1 % for `reach_stall_iterations`; the result is the best iterate.
+        Iterates until within a quarter of the tolerances, `iterations` are spent, no step
+        lowers the task error, or the error (the larger of its position and angle parts, each
+        over its tolerance) has not improved by 1 % for `reach_stall_iterations`; the result
+        is the best iterate.
         """
         cfg = self.config
         margin = cfg.limit_margin_rad
@@ -213,9 +216,10 @@ class ArmIK:
         )
         task = self.tasks[base]
         task.set_target(mink.SE3.from_matrix(target))
+        self.configuration.update(q)
+        merit = self._merit(task)
         best_q, best, best_score, best_k = q, (np.inf, np.inf), np.inf, 0
-        for k in range(iterations + 1):
-            self.configuration.update(q)
+        for k in range(iterations + 1):  # the configuration is at q
             dp, dr = pose_error(self._swing_in_base(base), target)
             score = max(dp / tolerance_m, dr / tolerance_rad)
             if score < best_score:
@@ -224,7 +228,16 @@ class ArmIK:
                 best_q, best, best_score = q, (dp, dr), score
             if score < 0.25 or k == iterations or k - best_k >= cfg.reach_stall_iterations:
                 break
-            q = q + self._offline_step(q, task)
+            dq = self._offline_step(q, task)
+            for _ in range(cfg.reach_halvings + 1):
+                self.configuration.update(q + dq)
+                trial = self._merit(task)
+                if trial < merit:
+                    break
+                dq = 0.5 * dq  # still inside the box: it holds 0
+            else:
+                break  # no step lowers the error: a local minimum
+            q, merit = q + dq, trial
         dp, dr = best
         ok = dp < tolerance_m and dr < tolerance_rad and self.kin.within_limits(best_q)
         return ReachResult(bool(ok), best_q, dp, dr)
@@ -246,6 +259,11 @@ class ArmIK:
         lower = np.maximum(limit.gain * (limit.lower - q), -r)
         upper = np.minimum(limit.gain * (limit.upper - q), r)
         return box_qp(H, c, lower, upper)
+
+    def _merit(self, task) -> float:
+        """The task's cost-weighted squared error at the configuration (what the QP lowers)."""
+        e = task.cost * task.compute_error(self.configuration)
+        return float(e @ e)
 
     def _swing_in_base(self, base: Foot) -> np.ndarray:
         """The swinging foot's pose in the base frame from the configuration's kinematics

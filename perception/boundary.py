@@ -25,7 +25,7 @@ import shapely
 from scipy import ndimage
 from shapely.geometry import MultiPolygon, Polygon
 
-from perception.cloud import as_points
+from perception.cloud import as_points, raster_shape
 from perception.errors import InputError
 
 
@@ -129,7 +129,7 @@ def outline_polygon(
     ij = np.floor(xy / cell_m).astype(np.int64)
     pad = close_cells + 2
     lo = ij.min(axis=0) - pad
-    shape = tuple(ij.max(axis=0) - lo + pad + 1)
+    shape = raster_shape(ij.max(axis=0) - lo + pad + 1, cell_m)
     grid = np.zeros(shape, dtype=bool)
     grid[ij[:, 0] - lo[0], ij[:, 1] - lo[1]] = True
     if close_cells > 0:  # morphological closing: bridges gaps, rounds inner corners

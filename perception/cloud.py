@@ -229,3 +229,20 @@ def _xyz_from_struct(arr: np.ndarray, names: tuple[str, ...] | None) -> np.ndarr
     if not names or not {"x", "y", "z"} <= set(names):
         raise CloudFileError(f"structured cloud fields {names} lack x, y, z")
     return np.stack([np.asarray(arr[k], dtype=np.float64) for k in ("x", "y", "z")], axis=1)
+
+
+MAX_RASTER_CELLS = 40_000_000  # 200 m x 200 m at 3 cm, 63 m x 63 m at 1 cm
+
+
+def raster_shape(extent_cells, cell_m: float) -> tuple[int, ...]:
+    """A raster's shape from its extent in cells, refused (InputError) when it has more than
+    `MAX_RASTER_CELLS`: a cloud in millimetres taken for metres would ask for gigabytes."""
+    shape = tuple(int(k) for k in extent_cells)
+    cells = float(np.prod(np.asarray(shape, dtype=np.float64)))
+    if cells > MAX_RASTER_CELLS:
+        span = " x ".join(f"{k * cell_m:.4g}" for k in shape)
+        raise InputError(
+            f"the cloud spans {span} m: too large for a {cell_m:.3g} m raster "
+            f"({cells:.3g} cells, at most {MAX_RASTER_CELLS:.3g}; coordinates in mm, not m?)"
+        )
+    return shape

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from perception.cloud import raster_shape
 from perception.errors import InputError, PerceptionError
 
 MODES = ("improved", "faithful")
@@ -102,7 +103,7 @@ def border_lengths(
 ) -> dict[tuple[int, int], float]:
     """Length [m] of the border between every pair of labels, on a raster of cell `cell_m`."""
     ij = np.rint((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
-    shape = tuple(ij.max(axis=0) + 1)
+    shape = raster_shape(ij.max(axis=0) + 1, cell_m)
     grid = np.full(shape, -1, dtype=np.int64)
     grid[ij[:, 0], ij[:, 1]] = labels
     out: dict[tuple[int, int], float] = {}

@@ -18,6 +18,7 @@ from scipy import ndimage
 from shapely.geometry import Polygon
 
 from perception.boundary import outline_polygon
+from perception.cloud import raster_shape
 
 
 @dataclass(frozen=True)
@@ -44,7 +45,7 @@ class Strip:
 def estimate_width(xy: np.ndarray, cell_m: float) -> float:
     """Typical bar width [m] of a structure cloud: twice the ridge of its distance transform."""
     ij = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64) + 2
-    grid = np.zeros(tuple(ij.max(axis=0) + 3), dtype=bool)
+    grid = np.zeros(raster_shape(ij.max(axis=0) + 3, cell_m), dtype=bool)
     grid[ij[:, 0], ij[:, 1]] = True
     grid = ndimage.binary_closing(grid, structure=np.ones((3, 3), bool))
     edt = ndimage.distance_transform_edt(grid) * cell_m
@@ -101,7 +102,7 @@ def side_strips(xy: np.ndarray, w: float, cell: float) -> list[Strip]:
     outline = outline_polygon(xy, cell).simplify(1.5 * cell)
     origin = xy.min(axis=0) - 2 * cell
     ij = np.floor((xy - origin) / cell).astype(np.int64)
-    grid = np.zeros(tuple(ij.max(axis=0) + 3), dtype=bool)
+    grid = np.zeros(raster_shape(ij.max(axis=0) + 3, cell), dtype=bool)
     grid[ij[:, 0], ij[:, 1]] = True
     grid = ndimage.binary_closing(grid, structure=np.ones((3, 3), bool))
     steps = np.arange(1, int(2.5 * w / (0.5 * cell)) + 1) * 0.5 * cell
@@ -141,7 +142,7 @@ def ridge(xy: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
     occupied cells not lower than any of their 8 neighbours, the centre lines of the bars."""
     origin = xy.min(axis=0) - 2 * cell
     ij = np.floor((xy - origin) / cell).astype(np.int64)
-    grid = np.zeros(tuple(ij.max(axis=0) + 3), dtype=bool)
+    grid = np.zeros(raster_shape(ij.max(axis=0) + 3, cell), dtype=bool)
     grid[ij[:, 0], ij[:, 1]] = True
     grid = ndimage.binary_closing(grid, structure=np.ones((3, 3), bool))
     edt = ndimage.distance_transform_edt(grid) * cell

@@ -75,11 +75,13 @@ def _transform(path: str | None) -> np.ndarray:
             T = np.load(p) if p.suffix == ".npy" else np.loadtxt(p)
         if np.size(T) != 16:
             raise ValueError(f"{np.size(T)} numbers, not the 16 of a 4 x 4 matrix")
-    except (OSError, ValueError) as exc:
+        T = np.asarray(T, dtype=np.float64).reshape(4, 4)
+    except (OSError, ValueError, TypeError) as exc:
         raise InputError(f"cannot read transform {p}: {exc}") from None
-    return check_transform(np.asarray(T, dtype=np.float64).reshape(4, 4) if np.size(T) == 16 else T)
+    return check_transform(T)
 
 
+MAX_FOOT_M = 2.0  # a foot larger than this is a typo (mm for m)
 SWITCH_WINDOW_M = (0.2, 1.2, 0.6)  # x from, x to, |y| up to, in the robot frame
 
 
@@ -87,8 +89,8 @@ def run(args: argparse.Namespace) -> int:
     from ara_sim.cli import print_json
 
     w, l = args.foot
-    if not (w > 0 and l > 0 and np.isfinite([w, l]).all()):
-        raise InputError(f"--foot needs two positive lengths in metres, got {w} {l}")
+    if not (0 < w <= MAX_FOOT_M and 0 < l <= MAX_FOOT_M):
+        raise InputError(f"--foot needs two lengths in (0, {MAX_FOOT_M}] m, got {w} {l}")
     if args.seed < 0:
         raise InputError(f"--seed must be non-negative, got {args.seed}")
     cloud = load_cloud(args.cloud, frame=args.frame)

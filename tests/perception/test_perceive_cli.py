@@ -141,7 +141,21 @@ def _bad_files(tmp_path):
     files["huge"] = tmp_path / "huge.npy"
     (tmp_path / "a_dir.ply").mkdir()
     files["directory"] = tmp_path / "a_dir.ply"
+    # a 2 m x 1.6 m plate saved in millimetres: rasters of the outline would need 60 GB
+    plate = np.random.default_rng(2).uniform([0, -800, 0], [2000, 800, 0], (10_000, 3))
+    np.save(tmp_path / "mm.npy", plate.astype(np.int32))
+    files["millimetres"] = tmp_path / "mm.npy"
     return files
+
+
+def test_a_transform_that_is_not_numbers_is_one_line(tmp_path):
+    save_cloud(PointCloud(np.random.default_rng(0).normal(size=(300, 3))), tmp_path / "f.pcd")
+    np.save(tmp_path / "T.npy", np.array(["x"] * 16))
+    res = _run(
+        str(tmp_path / "f.pcd"), "--frame", "camera", "--camera-to-base", str(tmp_path / "T.npy")
+    )
+    assert res.returncode == 2 and res.stdout == "" and res.stderr.count("\n") == 1, res.stderr
+    assert "T.npy" in res.stderr
 
 
 def test_bad_input_one_line_exit_2_no_output(tmp_path):
@@ -162,6 +176,8 @@ def test_bad_input_one_line_exit_2_no_output(tmp_path):
         ["--frame", "world"],
         ["--seed", "-3"],
         ["--start", "99999"],
+        ["--foot", "1e308", "1e308"],
+        ["--foot", "nan", "0.2"],
     ],
 )
 def test_bad_options(structure_file, args):

@@ -89,6 +89,14 @@ class Recorder(LayerLogger):
             ) from exc
         os.close(fd)
         self.tmp = Path(tmp)
+        try:
+            self._open(twin, name, seed, frame_rate_hz)
+        except BaseException:
+            self.tmp.unlink(missing_ok=True)  # nothing half-written is left next to the target
+            raise
+        self.elapsed_s = time.perf_counter() - start  # all of __init__, once
+
+    def _open(self, twin, name: str, seed: int, frame_rate_hz: float) -> None:
         self.twin = twin
         self.frame_period_s = 1.0 / frame_rate_hz if frame_rate_hz > 0 else 0.0
         self._last_frame_s = -np.inf
@@ -109,7 +117,6 @@ class Recorder(LayerLogger):
         self.series: dict[str, list[float]] = {}
         log_static_geometry(self.rec, m)
         super().__init__(self.rec, twin)
-        self.elapsed_s = time.perf_counter() - start  # all of __init__, once
 
     # --------------------------------------------------------------- per tick
     @timed

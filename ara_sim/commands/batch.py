@@ -13,7 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "batch",
         help="run N seeded trials of a scenario (local pool or Ray)",
         description="Run N trials of a scenario, trial i seeded from SeedSequence(SEED) child i, "
-        "and print the success rate with its Wilson 95 %% interval. With --out, finished trials "
+        "and print the success rate with its Wilson 95 % interval. With --out, finished trials "
         "are kept and a rerun with the same --out runs only the missing ones.",
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario name (see 'ara-sim scenarios')")

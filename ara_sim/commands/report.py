@@ -11,7 +11,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "report",
         help="summarise batch results as Markdown with plots",
         description="Read every trials.jsonl under DIR (batch --out directories) and write "
-        "OUT/report.md with PNG plots: success rate with Wilson 95 %% intervals per scenario, "
+        "OUT/report.md with PNG plots: success rate with Wilson 95 % intervals per scenario, "
         "failure reasons, jump durations and perception/IK timings when present.",
     )
     p.add_argument("directory", metavar="DIR", help="a batch --out directory, or one holding them")

@@ -47,7 +47,7 @@ def assert_one_line_error(capsys, *args) -> None:
     except SystemExit as exc:  # argparse usage errors
         code = exc.code
     out, err = capsys.readouterr()
-    assert code != 0
+    assert code == 2
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1, err
     assert "Traceback" not in err and out == ""

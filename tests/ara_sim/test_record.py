@@ -296,10 +296,19 @@ def test_unwritable_recording_paths_are_one_line(tmp_path, capsys):
             Recorder(bad, Twin(build_scene("k", 0)))
         code = main(["run", "drive-wall", "--record", str(bad)])
         out, err = capsys.readouterr()
-        assert code != 0 and out == "" and len(err.strip().splitlines()) == 1
+        assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
 
 
 def test_abort_leaves_nothing_behind(tmp_path):
     rec = Recorder(tmp_path / "a.rrd", Twin(build_scene("k", 0)))
     rec.abort()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_recorder_that_fails_to_open_leaves_nothing_behind(tmp_path):
+    class NotATwin:  # the scene's geometry cannot be logged: __init__ fails after the temp file
+        model = None
+
+    with pytest.raises(AttributeError):
+        Recorder(tmp_path / "a.rrd", NotATwin())
     assert list(tmp_path.iterdir()) == []

@@ -110,7 +110,7 @@ def test_report_dir_without_results_is_one_line(tmp_path, capsys):
     ):
         code = main(args)
         out, err = capsys.readouterr()
-        assert code != 0 and out == "", args
+        assert code == 2 and out == "", args
         assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     with pytest.raises(ConfigError, match="no batch results"):
         build_report(tmp_path / "empty", tmp_path / "o4")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
+import shapely.affinity
 from shapely.geometry import Polygon
 
 from perception.area import FOOT_W_L_M, find_foot_placement, foot_rectangles, thesis_check
@@ -19,6 +20,22 @@ from tests.perception.plates import plates
 from tests.perception.synthetic import sample_polygon
 
 W, L = FOOT_W_L_M
+
+
+def foot_polygon(centre, yaw: float, w: float = W, l: float = L) -> Polygon:
+    """The foot's rectangle made with shapely alone: l long along yaw, w wide."""
+    rect = shapely.affinity.rotate(shapely.box(-l / 2, -w / 2, l / 2, w / 2), yaw, use_radians=True)
+    return shapely.affinity.translate(rect, *np.asarray(centre, float))
+
+
+def test_foot_rectangles_are_the_rotated_boxes():
+    rng = np.random.default_rng(4)
+    centres, yaws = rng.uniform(-1, 1, (50, 2)), rng.uniform(-np.pi, np.pi, 50)
+    ours = shapely.polygons(foot_rectangles(centres, yaws, W, L))
+    for poly, c, yaw in zip(ours, centres, yaws, strict=True):
+        truth = foot_polygon(c, yaw)
+        assert poly.symmetric_difference(truth).area < 1e-12
+        assert abs(poly.area - W * L) < 1e-12
 
 
 def foot_fits(poly: Polygon, w: float = W, l: float = L) -> bool:
@@ -35,7 +52,8 @@ def foot_fits(poly: Polygon, w: float = W, l: float = L) -> bool:
     prepared = Polygon(poly)
     shapely.prepare(prepared)
     for yaw in np.radians(np.arange(0, 180, 3)):
-        rects = shapely.polygons(foot_rectangles(c, np.full(len(c), yaw), w, l))
+        unit = shapely.get_coordinates(foot_polygon((0.0, 0.0), yaw, w, l))[:4]
+        rects = shapely.polygons(c[:, None, :] + unit[None])
         if shapely.contains(prepared, rects).any():
             return True
     return False
@@ -43,8 +61,7 @@ def foot_fits(poly: Polygon, w: float = W, l: float = L) -> bool:
 
 def overhang_m(poly: Polygon, centre: np.ndarray, yaw: float) -> float:
     """How far [m] the foot at (centre, yaw) reaches outside `poly`."""
-    rect = shapely.polygons(foot_rectangles(centre[None], np.array([yaw]), W, L))[0]
-    outside = rect.difference(poly)
+    outside = foot_polygon(centre, yaw).difference(poly)
     if outside.is_empty:
         return 0.0
     return float(max(poly.distance(shapely.Point(p)) for p in shapely.get_coordinates(outside)))
@@ -98,10 +115,7 @@ def test_thesis_check_accepts_points_over_a_hole():
     holed = shapely.Point(0, 0).buffer(0.4).difference(shapely.Point(0, 0).buffer(0.03))
     res = find_foot_placement(holed, ring, np.zeros(2))
     assert res.available
-    rect = shapely.polygons(
-        foot_rectangles(res.placement.centre_xy[None], np.array([res.placement.yaw_rad]), W, L)
-    )[0]
-    assert holed.contains(rect)
+    assert holed.contains(foot_polygon(res.placement.centre_xy, res.placement.yaw_rad))
 
 
 def test_bad_foot_size():

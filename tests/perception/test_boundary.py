@@ -16,7 +16,7 @@ from perception.boundary import (
 )
 from perception.cloud import PointCloud, voxel_downsample
 from perception.errors import InputError
-from tests.perception.plates import KINDS, plates
+from tests.perception.plates import plates
 from tests.perception.synthetic import sample_polygon
 
 
@@ -89,4 +89,3 @@ def test_bad_inputs():
     with pytest.raises(InputError):
         outline_polygon(np.zeros((5, 3)))
     assert outline_polygon(np.zeros((2, 2))).is_empty
-    assert KINDS

@@ -51,7 +51,9 @@ def test_clusters_partition_the_points():
     assert sum(len(c.points_xy) for c in seg.clusters) == len(xy)
     for c in seg.clusters:
         assert c.kind in ("bar", "cross")
-        np.testing.assert_allclose(c.centroid_xy, c.points_xy.mean(axis=0))
+        mine = xy[np.asarray(seg.labels) == c.id]  # the cluster holds exactly its labels' points
+        assert len(mine) == len(c.points_xy)
+        np.testing.assert_array_equal(np.unique(mine, axis=0), np.unique(c.points_xy, axis=0))
     assert {c.id for c in seg.clusters} == set(np.unique(seg.labels))
 
 

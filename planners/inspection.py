@@ -190,7 +190,9 @@ def centred_legs(
     through the steel piece under it (a section that meets a joining member is wider, never
     narrower), if it is no wider than `width_ratio` times the median of the legs' narrowest
     sections (a leg inside a junction has no member's width anywhere); a leg without one, or
-    whose shift would exceed `max_shift_m`, stays where it is.
+    whose shift would exceed `max_shift_m`, stays where it is. The leg is shifted, not turned:
+    a direction fitted through middles a few decimetres apart, on an outline traced at 1 cm,
+    was off by as much as the graph's.
     """
     import shapely  # noqa: PLC0415 (only this step needs it)
 

@@ -13,27 +13,39 @@ The route of every part but the last ends at the splice: its fixed end is the gr
 the part's far end (along the span's axis) whose route plans shortest, and it goes on to the
 *line-up*: out to the steel's end along the member through that node, then back, the rear foot
 leading, to where the front foot (and its camera) stands `STANDOFF_M` short of the end, facing
-the next part. There a jump mission (`SpliceJump`, a thin layer over
+the next part (a robot that would get there facing away turns round at the panel point behind:
+two quarter pivots about the front foot, the rear onto the transverse member and on round,
+then front first to the line-up). There a jump mission (`SpliceJump`, a thin layer over
 `controllers.jump_mission.JumpMission`) looks at the splice with the depth camera, plans the
 walk-gait steps (`planners.jump`) and jumps, or refuses before any magnet changes. On the next
 part the robot is mapped again where it stands; the last part's route ends at its farthest
-node (as in inspect).
+node (as in inspect). Travel is up the step (part 0 to the higher part 1): that is the span
+the scene builds and the robot starts on.
 
 `SpliceJump` departs from the plain mission in what it picks from the depth frame: the base is
 the level surface through z = 0 with the most steel just ahead under the robot's path (the
-ground beside a narrow member is level with it within a bar thickness), the target the nearest
-surface ahead across a path as wide as a foot (the plain mission's 0.6 m path takes the ground
-or a bearing between the members), and a plan whose last steps rely on the next member being
-as wide as what the camera saw of the splice (`planners.jump` assumes a target that runs out
-of view continues as wide as it was, a splice's transverse member included) has those steps
-replaced by a leap-frog along the member the front foot landed on: front ahead, rear in line
-behind it, front to the mobile spacing, each landing inside the seen target and IK-checked.
+ground beside a narrow member is level with it within a bar thickness), cut where the part's
+structure map says the steel ends (the frame put the splice's edge up to 3 cm too far, and a
+gathered foot stood on the bearing beyond); the target is the nearest surface ahead across a
+path as wide as a foot (the plain mission's 0.6 m path takes the ground or a bearing between
+the members). A plan with a landing beyond what the camera saw of the target (`planners.jump`
+takes a target that runs out of view to continue as wide as it was, a splice's transverse
+member included) gets steps along the member the front foot landed on instead: front ahead,
+rear in line behind it, front to the mobile spacing, each inside the seen target and
+IK-checked; a rear foot landing beside the front one on the target keeps 4.5 cm between the
+housings, not 1.5. The routes' legs are centred on the steel
+(`planners.inspection.centred_legs`), and a drive the edge guard stops within
+`BLOCKED_TOLERANCE_M` of its goal counts as arrived.
 
 Coverage is tracked on the truth over the whole run, as in inspect (per bar at its own height;
 driven over only on the steel the feet stand on). Success: every part's route completed and
 every jump landed (both feet on the next part's steel, ground truth), coverage >= 0.99, no
 fall, no safety violation, no guard intervention, no MuJoCo warning. A failed step ends the run
 in the state the failing layer leaves (a safe hold or a refused jump): the robot never goes on.
+
+Not reached yet (issue 5's notes): a pivot onto a 26 cm member (a diagonal) lands the swung
+foot 3-5 cm off its centre line, and the edge guard, which checks the feet ahead with that
+offset kept, stops the drive along it before it starts; the run ends there in a safe hold.
 """
 
 from __future__ import annotations
@@ -62,7 +74,7 @@ from controllers.kinematics import Foot
 from controllers.reach import IKReach
 from controllers.safety import Guarded, SafetyGuard
 from controllers.steer import RobotPose
-from perception.boundary import plane_basis
+from perception.boundary import plane_basis, to_plane_2d
 from perception.errors import AraError
 from perception.planes import RansacConfig
 from planners.errors import MotionPlanError
@@ -82,6 +94,10 @@ from scenes.bridge import BridgeParams, build_bridge
 MAX_TIME_S = 2400.0
 STANDOFF_M = 0.8  # the front foot's centre this far short of the splice: the camera sees it
 SETTLE_S = 1.0  # still in mobile mode before the jump mission looks
+# a drive the steel-edge guard stops this close to its goal counts as arrived: backing onto a
+# part's start corner right after a jump, the guard stopped the rear foot 7 cm short of the
+# corner's centre (the estimate's few centimetres of error near the steel's end)
+BLOCKED_TOLERANCE_M = 0.08
 SPACING_M = 0.5
 BESIDE_M = 0.235  # a rear foot beside the front one on the target: centres this far apart
 HOLD = Command(magnet_modes=(MagnetMode.UNTOUCHED, MagnetMode.UNTOUCHED))
@@ -107,12 +123,31 @@ def _base_on_path(surfaces, ahead_m: tuple[float, float] = (0.1, 0.9), tol_m: fl
     return best
 
 
+def _cut(surface, x_max: float):
+    """The level `surface` without what lies beyond x = `x_max` (base frame)."""
+    box = np.array([[-5.0, -5.0, 0.0], [x_max, -5.0, 0.0], [x_max, 5.0, 0.0], [-5.0, 5.0, 0.0]])
+    keep = shapely.Polygon(to_plane_2d(box, surface.origin, surface.normal))
+    outline = surface.outline.intersection(keep)
+    if outline.geom_type != "Polygon":  # cut into pieces: the largest
+        outline = max(getattr(outline, "geoms", []), key=lambda g: g.area, default=outline)
+    return replace(surface, outline=outline)
+
+
 def _basis(surface):
     return plane_basis(surface.normal)
 
 
 class SpliceJump(JumpMission):
-    """`JumpMission` for a splice between narrow members (see the module docstring)."""
+    """`JumpMission` for a splice between narrow members (see the module docstring).
+
+    `base_end_m`, if given, is where the structure map says the steel the robot stands on
+    ends along its heading (x in its base frame): the seen base is cut there (the depth frame
+    put a splice's edge up to 3 cm too far, and a gathered foot stood on the bearing beyond).
+    """
+
+    def __init__(self, *args, base_end_m: float | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.base_end_m = base_end_m
 
     def _plan(self, obs: Observation) -> None:
         frame = obs.depth
@@ -141,6 +176,8 @@ class SpliceJump(JumpMission):
         if base is None:
             self.refusal = Refusal("no steel seen ahead on the member the robot stands on")
             return
+        if self.base_end_m is not None:
+            base = _cut(base, self.base_end_m)
         if target is None:
             self.refusal = Refusal("no steel surface ahead within reach height")
             return
@@ -488,7 +525,10 @@ class SpanRun:
             return self._inspect(obs)
         if self.stage == "settle":
             if obs.time_s - self._since >= SETTLE_S:
-                self.missions.append(SpliceJump(self.dt, seed=self.seed + 1000 * self.part))
+                # the map's steel end, 1 cm nearer for the line-up's pose error
+                end = STANDOFF_M - 0.01
+                mission = SpliceJump(self.dt, seed=self.seed + 1000 * self.part, base_end_m=end)
+                self.missions.append(mission)
                 self.stage = "jump"
                 self.events.append((obs.time_s, f"part {self.part}: jump mission"))
             return self._hold
@@ -507,7 +547,13 @@ class SpanRun:
             self._fail(obs, f"part {self.part}: {exc}")
             return self._hold
         self.plans.append({**planning, "points": points})
-        run = InspectionRun(planning["plan"], planning["feet_ok"], self.dt, guard=self.guard)
+        run = InspectionRun(
+            planning["plan"],
+            planning["feet_ok"],
+            self.dt,
+            guard=self.guard,
+            blocked_tolerance_m=BLOCKED_TOLERANCE_M,
+        )
         self.runs.append(run)
         self.stage = "inspect"
         self.events.append((obs.time_s, f"part {self.part}: mapped and planned"))
@@ -700,6 +746,7 @@ class _SpanTracked:
 @register(
     "bridge-span",
     "inspect a two-part truss span: map each part on arrival, drive its bars, jump the 7 cm splice",
+    backends=("sim",),
 )
 def bridge_span(options: RunOptions) -> dict:
     return run_bridge_span(options)

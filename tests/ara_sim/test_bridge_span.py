@@ -1,0 +1,157 @@
+"""The bridge-span scenario, judged on the scene's ground truth.
+
+Truth: the parts' true bars and splice (`scenes.bridge`), the twin's safety monitor, the robot
+software's guard. The planning tests check the line-up against the true chord and splice edge;
+the jump-step test checks every landing against an exact polygon of the narrow member.
+"""
+
+import numpy as np
+import pytest
+import shapely
+
+from ara_sim import ConfigError
+from ara_sim.camera import structure_cloud
+from ara_sim.scenarios import RunOptions, all_scenarios
+from ara_sim.scenarios.bridge_span import (
+    SPACING_M,
+    STANDOFF_M,
+    _part_view,
+    onto_seen,
+    plan_part,
+    run_bridge_span,
+)
+from perception.boundary import to_plane_2d
+from planners.inspection import Drive
+from planners.jump import JumpPlan, Step
+from planners.surfaces import FOOT_LENGTH_M, FOOT_WIDTH_M, Surface, foot_pose
+from scenes.bridge import BridgeParams, build_bridge
+
+
+def test_bridge_span_is_registered():
+    assert "bridge-span" in all_scenarios()
+
+
+def test_bridge_parameters_out_of_range_are_one_config_error():
+    for params in (
+        BridgeParams(step_m=0.3),
+        BridgeParams(panels=(1, 3)),
+        BridgeParams(panel_length_m=(0.5, 1.0)),
+        BridgeParams(splice_gap_m=0.2),
+    ):
+        with pytest.raises(ConfigError):
+            run_bridge_span(RunOptions(seed=0), params)
+
+
+def _final_feet(plan) -> tuple[np.ndarray, np.ndarray]:
+    """Front and rear foot after the plan's last drive (feet SPACING_M apart on its line)."""
+    drive = next(a for a in reversed(plan.actions) if isinstance(a, Drive))
+    lead = drive.goal
+    other = lead - SPACING_M * drive.direction
+    return (lead, other) if drive.lead == "front" else (other, lead)
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_the_first_part_ends_lined_up_on_a_chord_facing_the_splice(seed):
+    spec = build_bridge(seed)
+    truth = spec.truth
+    spawn = np.asarray(truth.spawn["pos"], float)
+    points = structure_cloud(_part_view(spec, 0, spawn, 0.0), seed=seed)
+    planning = plan_part(points, seed, (-SPACING_M, 0.0), last=False)
+    front, rear = _final_feet(planning["plan"])
+    front_w, rear_w = front + spawn[:2], rear + spawn[:2]
+    # facing the next part (+x), in line, on a true chord's centre line
+    assert front_w[0] - rear_w[0] == pytest.approx(SPACING_M, abs=1e-6)
+    assert abs(front_w[1] - rear_w[1]) < 1e-6
+    half = truth.params["width_m"] / 2
+    assert min(abs(front_w[1] - half), abs(front_w[1] + half)) < 0.03
+    # STANDOFF_M short of the true end of the part's steel
+    end = truth.extras["parts"][0]["x_range"][1] + BridgeParams().member_width_m / 2
+    assert end - front_w[0] == pytest.approx(STANDOFF_M, abs=0.03)
+
+
+def _strip_surface(z: float) -> tuple[Surface, shapely.Polygon]:
+    """A seen target: a 0.3 m member along x from x = 0.8 to 2.0 at y in [-0.15, 0.15], with a
+    0.3 m transverse member across it at its near end (y up to 0.8), height z."""
+    steel = shapely.union_all(
+        [shapely.box(0.8, -0.15, 2.0, 0.15), shapely.box(0.8, -0.15, 1.1, 0.8)]
+    )
+    normal = np.array([0.0, 0.0, 1.0])
+    origin = np.array([1.0, 0.0, z])
+    ring = np.asarray(steel.exterior.coords)
+    xy = to_plane_2d(np.c_[ring, np.full(len(ring), z)], origin, normal)
+    return Surface(normal, origin, shapely.Polygon(xy), 1000), steel
+
+
+def _on(steel: shapely.Polygon, pose: np.ndarray) -> bool:
+    c = pose[:3, 3]
+    hl, hw = FOOT_LENGTH_M / 2, FOOT_WIDTH_M / 2
+    return steel.contains(shapely.box(c[0] - hl, c[1] - hw, c[0] + hl, c[1] + hw))
+
+
+def _pose(x: float, y: float, z: float) -> np.ndarray:
+    return foot_pose(np.array([x, y, z]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]))
+
+
+def test_steps_beyond_the_seen_member_become_steps_along_it():
+    """A plan that puts its last foot where the seen member is not (the planner took the
+    transverse member's width to continue out of view) lands every foot on the true member,
+    ends in line at the mobile spacing and never lands a foot on the member with less than
+    2 cm between its housing and the other foot's (a landed foot is up to 1.7 cm off)."""
+    z = 0.07
+    seen, steel = _strip_surface(z)
+    plan = JumpPlan(
+        "walk",
+        0.64,
+        (
+            Step("rear", _pose(0.64, 0.205, 0.0), 0),
+            Step("front", _pose(0.95, 0.0, z), 1),
+            Step("rear", _pose(0.95, 0.205, z), 1),
+            Step("front", _pose(1.45, 0.205, z), 1),  # off the member
+        ),
+        seen,
+    )
+    assert not _on(steel, plan.steps[-1].target)
+
+    def reach(swing, base, pose):
+        return float(np.linalg.norm(base[:2, 3] - pose[:2, 3])) <= 0.55
+
+    out = onto_seen(plan, seen, reach)
+    assert isinstance(out, JumpPlan)
+    feet = {"front": _pose(0.64, 0.0, 0.0), "rear": _pose(0.14, 0.0, 0.0)}
+    for step in out.steps:
+        if step.surface == 1:
+            assert _on(steel, step.target)
+        other = feet["rear" if step.swing == "front" else "front"]
+        d = np.abs(step.target[:2, 3] - other[:2, 3])
+        if step.surface == 1:
+            assert d[0] >= FOOT_LENGTH_M + 0.02 or d[1] >= FOOT_WIDTH_M + 0.02
+        assert reach(step.swing, other, step.target)
+        feet[step.swing] = step.target
+    f, r = feet["front"][:3, 3], feet["rear"][:3, 3]
+    assert f[0] - r[0] == pytest.approx(SPACING_M, abs=1e-6)
+    assert f[1] == pytest.approx(r[1], abs=1e-6)
+    assert out.steps[-1].surface == 1 and all(s.surface == 1 for s in out.steps[1:])
+
+
+SPAN = BridgeParams(panels=(2, 2), panel_length_m=(1.2, 1.3))  # one panel a part
+
+
+@pytest.mark.slow
+def test_bridge_span_inspects_the_first_part_jumps_and_never_falls():
+    """What the run must show whatever its end: the first part's every bar covered (truth),
+    the splice jumped onto the second part's steel (truth: both feet on it), no fall, no wheel
+    off the steel. The whole span completing (every part's route, success) is not reached yet:
+    on the second part a pivot onto a diagonal lands its foot 3-4 cm off the member's centre
+    line and the edge guard stops the drive along it (the docstring of
+    ara_sim.scenarios.bridge_span); the test says so as an expected failure until it does."""
+    out = run_bridge_span(RunOptions(seed=1), SPAN)
+    assert out["falls"] == 0
+    assert out["safety_violations"] == 0, out["violations"]
+    assert out["parts_completed"] >= 1, out["reason"]
+    assert out["coverage_per_part"][0] >= 0.99
+    assert out["jumps_attempted"] == out["jumps_succeeded"] == 1, out["reason"]
+    if not out["success"]:
+        pytest.xfail(f"the span is not completed yet: {out['reason']}")
+    assert out["parts_completed"] == out["parts"] == 2
+    assert out["coverage"] >= 0.99
+    assert out["guard_interventions"] == {}

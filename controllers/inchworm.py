@@ -848,6 +848,9 @@ class InchwormJump:
         if remaining <= 0.002:
             self.pose[Foot.FRONT][0, 3] = driven
             self.pose[Foot.REAR][0, 3] = driven - self.geo.foot_spacing_m
+            if not self.plan.steps:  # a drive alone (a closer look)
+                self._enter(Phase.DONE, obs, f"driven {driven:.3f} m")
+                return self._cmd()
             self._enter(Phase.CLAMP, obs, f"at P_conv after {driven:.3f} m")
             return self._cmd()
         v = max(0.01, min(self.cfg.drive_speed_m_s, remaining * 2.0))

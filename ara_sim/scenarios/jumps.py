@@ -169,6 +169,7 @@ def run_jump(
         "coverage": None,
         "route_length_m": None,
         "plan_wall_s": mission.plan_wall_s,
+        "looked_closer_m": mission.looking.plan.drive_m if mission.looking is not None else 0.0,
         "frames_rejected": mission.frames_rejected,
         **_timings(mission),
         "mujoco_warnings": warnings,

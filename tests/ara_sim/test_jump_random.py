@@ -102,6 +102,20 @@ def test_an_infeasible_target_is_refused_before_any_magnet_changes(prefix):
     assert result["coverage"] is None and result["route_length_m"] is None
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [636361677, 1248507321])
+def test_a_small_plate_cut_by_the_image_edge_is_looked_at_closer_and_refused(seed):
+    # plates of about 0.23-0.36 m whose far edge lies at the image's top edge: planned on as if
+    # they continued out of view, both were attempted; from closer, all of each is in view
+    draw = rj.draw_jump(seed)
+    assert rj.label(draw).reason == "target too small for the robot"
+    assert max(draw.length_m, draw.width_m) < 0.4
+    result = get("jump-random").run(RunOptions(seed=seed))
+    assert result["looked_closer_m"] > 0.0
+    assert result["outcome"] == "refused" and not result["magnets_changed"], result
+    assert result["success"] and result["falls"] == 0
+
+
 REGRESSION_TRIALS = 20
 
 

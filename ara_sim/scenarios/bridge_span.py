@@ -196,21 +196,23 @@ class SpliceJump(JumpMission):
 def onto_seen(plan: JumpPlan, seen, reach, cfg: StepConfig | None = None) -> JumpPlan | Refusal:
     """`plan` with every landing inside what the camera saw of the target (`seen`).
 
-    A plan whose landings all lie inside it stands. Otherwise, from the foot placements before
-    the front first lands on the target: the front lands on its line far enough in that the
-    rear can follow in line behind it (no foot beside the other on a narrow member, where the
-    two housings clear each other by 1.5 cm), then the front steps to the mobile spacing; if no
-    such landing is in reach, the plan's own steps up to the first landing beyond what was seen
-    are kept and a leap-frog along the front's line follows (front ahead, rear in line behind
-    it, front to the mobile spacing).
+    A plan whose landings all lie inside it stands. Otherwise its steps before the front first
+    lands on the target (the rear gathered up on the base) are kept and the rest is searched
+    along the member, on the plan's own line and on the seen member's middle (a line-up a few
+    centimetres off it leaves no room for a foot on the robot's own line): the front lands far
+    enough in for the rear to follow in line behind it; failing that, the rear lands beside it
+    (`BESIDE_M` apart: the planner's 1.5 cm between the housings is less than a landed foot's
+    error, and a rear foot pressed against the front one does not seat), the front steps ahead
+    and the rear in line behind it; then the front to the mobile spacing. Every landing is
+    inside the seen target with the planner's landing margin, clear of the other foot and
+    IK-checked.
     """
     cfg = cfg or StepConfig()
 
     def fits(step: Step) -> bool:
         return step.surface == 0 or seen.foot_fits(step.target, cfg.landing_margin_m)
 
-    bad = next((i for i, s in enumerate(plan.steps) if not fits(s)), None)
-    if bad is None:
+    if all(fits(s) for s in plan.steps):
         return plan
     first = next(
         (i for i, s in enumerate(plan.steps) if s.swing == "front" and s.surface == 1), None
@@ -218,52 +220,72 @@ def onto_seen(plan: JumpPlan, seen, reach, cfg: StepConfig | None = None) -> Jum
     gathered = next(
         (s.target for s in reversed(plan.steps[: first or 0]) if s.swing == "rear"), None
     )
-    if first is not None and gathered is not None:
-        line = _Line(seen, plan.steps[first].target, cfg)
-        x0 = float(plan.steps[first].target[0, 3])
-        for ahead in np.arange(0.0, 0.36, 0.05):
-            f1 = line.pose(x0 + float(ahead))
-            if f1 is None or not _clear(f1, gathered) or not reach("front", gathered, f1):
-                continue
-            tail = line.follow(f1, reach)
-            if tail is not None:
-                return replace(plan, steps=(*plan.steps[:first], Step("front", f1, 1), *tail))
-    kept = _wider_beside(list(plan.steps[:bad]), seen, reach, cfg)
-    front = next((s.target for s in reversed(kept) if s.swing == "front" and s.surface == 1), None)
-    rear = next((s.target for s in reversed(kept) if s.swing == "rear"), None)
-    if front is None or rear is None:
+    if first is None or gathered is None:
         return Refusal("the planned landings lie beyond the target the camera saw")
-    line = _Line(seen, front, cfg)
-    x0 = float(front[0, 3])
-    for ahead in (0.3, 0.25, 0.35, 0.2, 0.4):
-        f1 = line.pose(x0 + ahead)
-        if f1 is None or not _clear(f1, rear) or not reach("front", rear, f1):
-            continue
-        tail = line.follow(f1, reach)
+    x0, y0 = (float(v) for v in plan.steps[first].target[:2, 3])
+    for y in (y0, *_middles(seen, (x0 + 0.3, x0 + 0.5, x0 + 0.7), y0)[:1]):
+        tail = _along(seen, gathered, x0, y, reach, cfg)
         if tail is not None:
-            return replace(plan, steps=(*kept, Step("front", f1, 1), *tail))
+            return replace(plan, steps=(*plan.steps[:first], *tail))
     return Refusal("target out of reach: no steps along the member get both feet on it")
 
 
-def _wider_beside(steps: list[Step], seen, reach, cfg: StepConfig) -> list[Step]:
-    """A rear foot landing beside the front one on the target moved out across, where the
-    target and the arm allow: the planner's 1.5 cm between the housings is less than a landed
-    front foot's error (1.7 cm seen), and a rear foot pressed against it does not seat."""
-    out, front = [], None
-    for step in steps:
-        if step.swing == "front":
-            front = step.target
-        elif step.surface == 1 and front is not None:
-            d = step.target[:3, 3] - front[:3, 3]
-            if abs(d[0]) < 0.05 and FOOT_WIDTH_M < abs(d[1]) < BESIDE_M:
-                for dy in (BESIDE_M, (BESIDE_M + abs(d[1])) / 2):
-                    line = _Line(seen, front, cfg, y=float(front[1, 3] + np.sign(d[1]) * dy))
-                    moved = line.pose(float(step.target[0, 3]))
-                    if moved is not None and reach("rear", front, moved):
-                        step = Step("rear", moved, 1)
-                        break
-        out.append(step)
-    return out
+def _along(seen, gathered, x0: float, y: float, reach, cfg: StepConfig) -> list[Step] | None:
+    """Steps that put both feet on the line at `y` of the seen target in the mobile spacing,
+    from the rear foot `gathered` (the front first lands at or beyond x0)."""
+    line = _Line(seen, cfg, y)
+    fronts = []
+    for ahead in np.arange(0.0, 0.36, 0.05):
+        f1 = line.pose(x0 + float(ahead))
+        if f1 is not None and _clear(f1, gathered) and reach("front", gathered, f1):
+            fronts.append(f1)
+    for f1 in fronts:  # the rear in line behind the front
+        tail = line.follow(f1, reach)
+        if tail is not None:
+            return [Step("front", f1, 1), *tail]
+    for f1 in fronts:  # the rear beside it, the front ahead, the rear in line behind it
+        for r1 in _beside(seen, cfg, f1, y, reach):
+            for ahead in (0.3, 0.25, 0.35, 0.2, 0.4):
+                f2 = line.pose(float(f1[0, 3]) + ahead)
+                if f2 is None or not _clear(f2, r1) or not reach("front", r1, f2):
+                    continue
+                tail = line.follow(f2, reach)
+                if tail is not None:
+                    return [Step("front", f1, 1), Step("rear", r1, 1), Step("front", f2, 1), *tail]
+    return None
+
+
+def _beside(seen, cfg: StepConfig, front: np.ndarray, y: float, reach):
+    """Rear landings beside `front` on the seen target, `BESIDE_M` (or a little less) across."""
+    for side in (1.0, -1.0):
+        for dy in (BESIDE_M, (BESIDE_M + FOOT_WIDTH_M) / 2 + 0.01):
+            r1 = _Line(seen, cfg, y + side * dy).pose(float(front[0, 3]))
+            if r1 is not None and reach("rear", front, r1):
+                yield r1
+
+
+def _middles(seen, xs, y_near: float, half_m: float = 0.4, step_m: float = 0.005) -> list[float]:
+    """The middles across (y) of the seen target's piece nearest `y_near`, at each x of `xs`,
+    narrowest piece first: the member's centre line where the robot does not stand on it (a
+    line-up a few centimetres off), a section that meets a joining member being wider."""
+    found = []
+    for x in xs:
+        ys = np.arange(y_near - half_m, y_near + half_m + 1e-9, step_m)
+        n = seen.normal
+        zs = seen.origin[2] - (n[0] * (x - seen.origin[0]) + n[1] * (ys - seen.origin[1])) / n[2]
+        uv = to_plane_2d(np.c_[np.full(len(ys), x), ys, zs], seen.origin, seen.normal)
+        inside = shapely.contains_xy(seen.outline, uv[:, 0], uv[:, 1])
+        runs, start = [], None
+        for k, flag in enumerate([*inside, False]):
+            if flag and start is None:
+                start = k
+            elif not flag and start is not None:
+                runs.append((float(ys[start]), float(ys[k - 1])))
+                start = None
+        if runs:
+            lo, hi = min(runs, key=lambda r: max(r[0] - y_near, y_near - r[1], 0.0))
+            found.append((hi - lo, (lo + hi) / 2))
+    return [m for _, m in sorted(found)]
 
 
 def _clear(a: np.ndarray, b: np.ndarray) -> bool:
@@ -272,11 +294,10 @@ def _clear(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 class _Line:
-    """Foot poses on the seen target along the robot's heading, on the line of `through`."""
+    """Foot poses on the seen target along the robot's heading, on the line at `y`."""
 
-    def __init__(self, seen, through: np.ndarray, cfg: StepConfig, y: float | None = None):
-        self.seen, self.cfg = seen, cfg
-        self.y = float(through[1, 3]) if y is None else y
+    def __init__(self, seen, cfg: StepConfig, y: float):
+        self.seen, self.cfg, self.y = seen, cfg, float(y)
 
     def pose(self, x: float) -> np.ndarray | None:
         s, n = self.seen, self.seen.normal
@@ -303,13 +324,13 @@ class _Line:
 # --- robot software: a span, part after part --------------------------------------------------
 
 
-def plan_part(points: np.ndarray, seed: int, rear_xy, last: bool) -> dict:
+def plan_part(points: np.ndarray, seed: int, start_xy, last: bool) -> dict:
     """A part's plan from its structure map (base frame where the robot stands: the span's
-    axis is +x): the route from the node nearest the rear foot to the farthest node (the last
+    axis is +x): the route from the node nearest `start_xy` to the farthest node (the last
     part) or to the splice and on to the line-up (see the module docstring)."""
     world = map_structure(points, seed)
     graph = world["graph"]
-    start = graph.nearest_node(np.asarray(rear_xy, float))
+    start = graph.nearest_node(np.asarray(start_xy, float))
     if last:
         end = graph.farthest_node(graph.positions()[start])
         planned = plan_route(world, start, end, seed, centre_legs=True, lead_in_first=True)
@@ -541,8 +562,12 @@ class SpanRun:
         pose = RobotPose()
         pose.update(obs)
         rear = pose.foot(Foot.REAR)[:2]
+        # after a jump the rear foot stands at the part's very edge: the route starts at the
+        # node nearest the front foot (a pivot about a foot at the edge straight after landing
+        # did not land the other foot on the member)
+        start_xy = rear if self.part == 0 else pose.foot(Foot.FRONT)[:2]
         try:
-            planning = plan_part(points, self.seed + 1000 * self.part, rear, last)
+            planning = plan_part(points, self.seed + 1000 * self.part, start_xy, last)
         except AraError as exc:
             self._fail(obs, f"part {self.part}: {exc}")
             return self._hold

@@ -18,6 +18,11 @@ has changed every command for `guard_stop_s` in a row (wheels held back at a foo
 longer sees steel, say), the manoeuvre cannot go on, and the run ends there in a safe hold:
 wheels stopped, both arrays touched, the joints where they are, the reason reported. Without
 this the drive kept asking for wheel speed the guard kept refusing until the run timed out.
+
+With `reseat`, a drive the steel-edge guard stops before it has moved (after a pivot that set
+a foot a few centimetres off a narrow member: the guard checks the feet ahead with that offset)
+is retried once after a re-seat: the trailing foot lifted and set down on the drive's line by
+a pivot about the lead foot, aimed as any pivot is.
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ class InspectionRun:
         guard=None,
         guard_stop_s: float = 1.0,
         max_aim_rad: float = np.radians(15.0),
+        reseat: bool = False,
     ):
         self.plan = plan
         self.footprint_ok = footprint_ok
@@ -74,6 +80,10 @@ class InspectionRun:
         self.max_aim_rad = max_aim_rad
         self._guard_seen: Counter = Counter()
         self._guard_since: float | None = None  # time of the first of the guard's run of changes
+        self.reseat = reseat
+        self.reseats = 0
+        self._reseated: set[int] = set()  # drives already retried after a re-seat
+        self._reseating = False
 
     @property
     def done(self) -> bool:
@@ -160,9 +170,27 @@ class InspectionRun:
 
     def _finish(self, obs: Observation, cmd: Command) -> None:
         action = self.plan.actions[self.index]
+        if self._reseating:
+            self._reseating = False
+            self.events.extend(self.current.events)
+            if self.current.failed:
+                self._fail(obs, f"re-seat before action {self.index} failed", cmd)
+                return
+            self.current = None  # the drive again, from the re-seated feet
+            self._hold = Command(joint_target_rad=cmd.joint_target_rad, magnet_modes=(U, U))
+            return
         if isinstance(action, Drive):
             self.driven_m += self.current.travelled_m
             short = self.current.remaining()
+            if (
+                self.current.blocked
+                and short > self.blocked_tolerance_m
+                and self.reseat
+                and self.current.travelled_m < 0.01
+                and self.index not in self._reseated
+            ):
+                self._start_reseat(action, obs)
+                return
             if self.current.blocked and short > self.blocked_tolerance_m:
                 self._fail(
                     obs, f"the steel ends {short:.2f} m before the goal of action {self.index}", cmd
@@ -177,6 +205,26 @@ class InspectionRun:
         self.index += 1
         self.current = None
         self._hold = Command(joint_target_rad=cmd.joint_target_rad, magnet_modes=(U, U))
+
+    def _start_reseat(self, drive: Drive, obs: Observation) -> None:
+        """A drive the edge guard stopped before it moved (a foot a few centimetres off the
+        member after a pivot): the trailing foot is lifted and set down again on the drive's
+        line (a pivot about the lead foot aimed onto it, `_aimed`), then the drive is tried
+        once more."""
+        self._reseated.add(self.index)
+        self.reseats += 1
+        pivot = Pivot(
+            drive.lead, 0.0, self.pose.foot(FEET[drive.lead])[:2], drive.origin, drive.direction
+        )
+        angle = self._aimed(pivot)
+        self.current = PivotStep(self.pose, FEET[drive.lead], angle, steer=self.steer)
+        self._reseating = True
+        self.events.append(
+            (
+                obs.time_s,
+                f"action {self.index}: blocked at once, re-seat by {np.degrees(angle):.1f} deg",
+            )
+        )
 
     def _watch_guard(self, obs: Observation) -> None:
         """End the run in a safe hold once the guard has changed `guard_stop_s` of commands in a

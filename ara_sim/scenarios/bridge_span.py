@@ -18,8 +18,9 @@ two quarter pivots about the front foot, the rear onto the transverse member and
 then front first to the line-up). There a jump mission (`SpliceJump`, a thin layer over
 `controllers.jump_mission.JumpMission`) looks at the splice with the depth camera, plans the
 walk-gait steps (`planners.jump`) and jumps, or refuses before any magnet changes. On the next
-part the robot is mapped again where it stands; the last part's route ends at its farthest
-node (as in inspect). Travel is up the step (part 0 to the higher part 1): that is the span
+part the robot is mapped again where it stands, and its route starts at the node nearest the
+front foot (the rear one stands at the part's very edge); the last part's route ends at its
+farthest node (as in inspect). Travel is up the step (part 0 to the higher part 1): that is the span
 the scene builds and the robot starts on.
 
 `SpliceJump` departs from the plain mission in what it picks from the depth frame: the base is
@@ -578,6 +579,7 @@ class SpanRun:
             self.dt,
             guard=self.guard,
             blocked_tolerance_m=BLOCKED_TOLERANCE_M,
+            reseat=True,
         )
         self.runs.append(run)
         self.stage = "inspect"
@@ -722,6 +724,7 @@ def run_bridge_span(options: RunOptions, params: BridgeParams | None = None) -> 
         "legs": sum(len(p["plan"].legs) for p in run.plans),
         "pivots_planned": sum(p["plan"].pivots for p in run.plans),
         "pivots_done": sum(r.pivots_done for r in run.runs),
+        "reseats": sum(r.reseats for r in run.runs),
         "driven_m": float(sum(r.driven_m for r in run.runs)),
         "jump_outcomes": [m.outcome for m in run.missions],
         "jump_steps": [len(m.plan.steps) if m.plan else 0 for m in run.missions],

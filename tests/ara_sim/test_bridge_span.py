@@ -137,21 +137,18 @@ SPAN = BridgeParams(panels=(2, 2), panel_length_m=(1.2, 1.3))  # one panel a par
 
 
 @pytest.mark.slow
-def test_bridge_span_inspects_the_first_part_jumps_and_never_falls():
-    """What the run must show whatever its end: the first part's every bar covered (truth),
-    the splice jumped onto the second part's steel (truth: both feet on it), no fall, no wheel
-    off the steel. The whole span completing (every part's route, success) is not reached yet:
-    on the second part a pivot onto a diagonal lands its foot 3-4 cm off the member's centre
-    line and the edge guard stops the drive along it (the docstring of
-    ara_sim.scenarios.bridge_span); the test says so as an expected failure until it does."""
+def test_bridge_span_completes_every_part():
+    """A seeded span of one panel a part: both parts' routes completed, the splice jumped onto
+    the second part's steel (truth: both feet on it), every true bar covered, no fall, no wheel
+    off the steel, no guard intervention."""
     out = run_bridge_span(RunOptions(seed=1), SPAN)
     assert out["falls"] == 0
     assert out["safety_violations"] == 0, out["violations"]
-    assert out["parts_completed"] >= 1, out["reason"]
-    assert out["coverage_per_part"][0] >= 0.99
     assert out["jumps_attempted"] == out["jumps_succeeded"] == 1, out["reason"]
-    if not out["success"]:
-        pytest.xfail(f"the span is not completed yet: {out['reason']}")
+    assert out["outcome"] == "completed", out["reason"]
     assert out["parts_completed"] == out["parts"] == 2
     assert out["coverage"] >= 0.99
+    assert min(out["coverage_per_part"]) >= 0.99
     assert out["guard_interventions"] == {}
+    assert out["mujoco_warnings"] == 0
+    assert out["success"] is True

@@ -2,6 +2,9 @@
 
 `ik_ms_median`: one mink IK step (the swing foot's FrameTask, posture, configuration and
 velocity limits, daqp) on targets along a jump, against the 1 ms per-tick limit.
+`reach_ms_median`: one offline `ArmIK.reach` from the mobile pose (the planner's and executor's
+feasibility test), on poses of joint vectors drawn over the whole ranges, half of which one
+seed does not find (a refusal is the costly case); `reach_found` says how many were found.
 `jump_wall_s_median`: wall time of whole `jump-perpendicular` trials (planning included) on one
 core, against the 5 s limit; their success rate is reported beside it (Wilson 95 % interval).
 """
@@ -41,6 +44,15 @@ def run(quick: bool = False) -> dict:
         ik.step(q, Foot.REAR, target, 0.02)
         times.append((time.perf_counter() - t) * 1000.0)
     ik_ms = statistics.median(times)
+    reach_times, found = [], 0
+    lo, hi = ik.kin.range[:, 0] + 0.05, ik.kin.range[:, 1] - 0.05
+    poses, home = (20 if quick else 100), home_arm()
+    for k in range(poses):
+        base = Foot(k % 2)
+        target = ik.kin.swing_in_base(rng.uniform(lo, hi), base)
+        t = time.perf_counter()
+        found += ik.reach(home, base, target).reachable
+        reach_times.append((time.perf_counter() - t) * 1000.0)
     trials = 3 if quick else 20
     walls, wins = [], 0
     scenario = get("jump-perpendicular")
@@ -54,6 +66,9 @@ def run(quick: bool = False) -> dict:
         "ik_ms_median": ik_ms,
         "ik_limit_ms": IK_LIMIT_MS,
         "ik_vs_limit": ik_ms / IK_LIMIT_MS,
+        "reach_ms_median": statistics.median(reach_times),
+        "reach_poses": poses,
+        "reach_found": found,
         "jump_wall_s_median": jump_s,
         "jump_limit_s": JUMP_LIMIT_S,
         "jump_vs_limit": jump_s / JUMP_LIMIT_S,

@@ -44,9 +44,11 @@ every jump landed (both feet on the next part's steel, ground truth), coverage >
 fall, no safety violation, no guard intervention, no MuJoCo warning. A failed step ends the run
 in the state the failing layer leaves (a safe hold or a refused jump): the robot never goes on.
 
-Not reached yet (issue 5's notes): a pivot onto a 26 cm member (a diagonal) lands the swung
-foot 3-5 cm off its centre line, and the edge guard, which checks the feet ahead with that
-offset kept, stops the drive along it before it starts; the run ends there in a safe hold.
+Where it still stops (issue 5's notes), always in a safe hold or before any magnet changes:
+a pivot that cannot land back (the pivot executor holds both feet); the edge guard stopping a
+drive more than `BLOCKED_TOLERANCE_M` short; a splice whose rear foot has no room beside the
+front one on the next part's 26 cm transverse member (the walk gait's 3 cm landing margin
+needs 27 cm; a frame that sees the member wider lets the planner place it) is refused.
 """
 
 from __future__ import annotations

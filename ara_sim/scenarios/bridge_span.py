@@ -259,12 +259,41 @@ def _along(seen, gathered, x0: float, y: float, reach, cfg: StepConfig) -> list[
 
 
 def _beside(seen, cfg: StepConfig, front: np.ndarray, y: float, reach):
-    """Rear landings beside `front` on the seen target, `BESIDE_M` (or a little less) across."""
+    """Rear landings beside `front` on the seen target, `BESIDE_M` (or a little less) across:
+    at the front's x, or else centred along x on the piece there, inside what was seen (a
+    splice's transverse member is 26 cm wide, a foot with the walk gait's landing margin needs
+    27; centred, the 21 cm foot has 2.5 cm either side whatever the seen edges' error)."""
+    x = float(front[0, 3])
     for side in (1.0, -1.0):
         for dy in (BESIDE_M, (BESIDE_M + FOOT_WIDTH_M) / 2 + 0.01):
-            r1 = _Line(seen, cfg, y + side * dy).pose(float(front[0, 3]))
-            if r1 is not None and reach("rear", front, r1):
+            yb = y + side * dy
+            r1 = _Line(seen, cfg, yb).pose(x)
+            if r1 is None:
+                mids = _middles_along(seen, yb, x)
+                r1 = _Line(seen, cfg, yb, margin_m=0.0).pose(mids[0]) if mids else None
+            if r1 is not None and _clear(r1, front) and reach("rear", front, r1):
                 yield r1
+
+
+def _middles_along(seen, y: float, x_near: float, half_m: float = 0.3, step_m: float = 0.005):
+    """The middle along x of the seen target's piece at `y` nearest `x_near` (a list of one,
+    or empty)."""
+    xs = np.arange(x_near - half_m, x_near + half_m + 1e-9, step_m)
+    n = seen.normal
+    zs = seen.origin[2] - (n[0] * (xs - seen.origin[0]) + n[1] * (y - seen.origin[1])) / n[2]
+    uv = to_plane_2d(np.c_[xs, np.full(len(xs), y), zs], seen.origin, seen.normal)
+    inside = shapely.contains_xy(seen.outline, uv[:, 0], uv[:, 1])
+    runs, start = [], None
+    for k, flag in enumerate([*inside, False]):
+        if flag and start is None:
+            start = k
+        elif not flag and start is not None:
+            runs.append((float(xs[start]), float(xs[k - 1])))
+            start = None
+    if not runs:
+        return []
+    lo, hi = min(runs, key=lambda r: max(r[0] - x_near, x_near - r[1], 0.0))
+    return [(lo + hi) / 2]
 
 
 def _middles(seen, xs, y_near: float, half_m: float = 0.4, step_m: float = 0.005) -> list[float]:
@@ -299,14 +328,15 @@ def _clear(a: np.ndarray, b: np.ndarray) -> bool:
 class _Line:
     """Foot poses on the seen target along the robot's heading, on the line at `y`."""
 
-    def __init__(self, seen, cfg: StepConfig, y: float):
+    def __init__(self, seen, cfg: StepConfig, y: float, margin_m: float | None = None):
         self.seen, self.cfg, self.y = seen, cfg, float(y)
+        self.margin_m = cfg.landing_margin_m if margin_m is None else margin_m
 
     def pose(self, x: float) -> np.ndarray | None:
         s, n = self.seen, self.seen.normal
         z = s.origin[2] - (n[0] * (x - s.origin[0]) + n[1] * (self.y - s.origin[1])) / n[2]
         p = foot_pose(np.array([x, self.y, z]), np.array([1.0, 0.0, 0.0]), n)
-        return p if s.foot_fits(p, self.cfg.landing_margin_m) else None
+        return p if s.foot_fits(p, self.margin_m) else None
 
     def follow(self, front: np.ndarray, reach) -> list[Step] | None:
         """The rear in line behind `front`, then the front to the mobile spacing ahead of it."""

@@ -131,14 +131,18 @@ class JumpMission:
         look = min(plan.drive_m, near_x - camera_x - self.look_range_m)
         return look if look >= self.min_look_m else 0.0
 
-    def _plan(self, obs: Observation) -> None:
-        frame = obs.depth
+    def _pick(self, surfaces: list[Surface]) -> tuple[Surface | None, Surface | None]:
+        """The base and the target among the surfaces seen (None where there is none)."""
+        base, others = split_base(surfaces)
+        return base, choose_target(others)
+
+    def _perceive(self, frame) -> tuple[Surface | None, Surface | None]:
+        """The base and the target in a depth frame (`_pick`), the RANSAC bands tried in turn
+        until both are found."""
         t = frame.camera_to_base
         points = np.asarray(frame.points_camera_m, float) @ t[:3, :3].T + t[:3, 3]
-        if len(points) < 100:
-            self.refusal = Refusal("the depth frame holds almost no points")
-            return
         start = time.perf_counter()
+        base = target = None
         for band_m, rms_ratio in self.ransac_bands_m:
             ransac = RansacConfig(
                 distance_threshold_m=band_m,
@@ -149,11 +153,18 @@ class JumpMission:
             surfaces = surfaces_from_cloud(
                 points, t, seed=self.seed, intrinsics=frame.intrinsics, ransac=ransac
             )
-            base, others = split_base(surfaces)
-            target = choose_target(others)
-            if target is not None:
+            base, target = self._pick(surfaces)
+            if base is not None and target is not None:
                 break
         self.perception_wall_s += time.perf_counter() - start
+        return base, target
+
+    def _plan(self, obs: Observation) -> None:
+        frame = obs.depth
+        if len(frame.points_camera_m) < 100:
+            self.refusal = Refusal("the depth frame holds almost no points")
+            return
+        base, target = self._perceive(frame)
         if target is None:
             self.refusal = Refusal("no steel surface ahead within reach height")
             return
@@ -161,7 +172,7 @@ class JumpMission:
         if isinstance(result, Refusal):
             self.refusal = result
             return
-        look = self._closer_look(target, result, float(t[0, 3]))
+        look = self._closer_look(target, result, float(frame.camera_to_base[0, 3]))
         if look > 0.0:
             self._look = replace(result, gait="look", drive_m=look, steps=())
         else:

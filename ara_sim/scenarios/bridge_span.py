@@ -79,7 +79,6 @@ from controllers.safety import Guarded, SafetyGuard
 from controllers.steer import RobotPose
 from perception.boundary import plane_basis, to_plane_2d
 from perception.errors import AraError
-from perception.planes import RansacConfig
 from planners.errors import MotionPlanError
 from planners.inspection import Drive, Pivot
 from planners.jump import JumpConfig as StepConfig
@@ -90,7 +89,6 @@ from planners.surfaces import (
     FOOT_WIDTH_M,
     choose_target,
     foot_pose,
-    surfaces_from_cloud,
 )
 from scenes.bridge import BridgeParams, build_bridge
 
@@ -152,30 +150,19 @@ class SpliceJump(JumpMission):
         super().__init__(*args, **kwargs)
         self.base_end_m = base_end_m
 
+    def _pick(self, surfaces):
+        """The base: the level surface with the most steel under the robot's path just ahead;
+        the target: the nearest candidate along a foot-wide path (`choose_target`)."""
+        base = _base_on_path(surfaces)
+        others = [s for s in surfaces if s is not base]
+        return base, choose_target(others, path_half_width_m=FOOT_WIDTH_M / 2)
+
     def _plan(self, obs: Observation) -> None:
         frame = obs.depth
-        t = frame.camera_to_base
-        points = np.asarray(frame.points_camera_m, float) @ t[:3, :3].T + t[:3, 3]
-        if len(points) < 100:
+        if len(frame.points_camera_m) < 100:
             self.refusal = Refusal("the depth frame holds almost no points")
             return
-        start = time.perf_counter()
-        base = target = None
-        for band in self.ransac_bands_m:  # as the plain mission tries them
-            band_m, rms = band if isinstance(band, tuple) else (band, None)
-            extra = {} if rms is None else {"max_rms_ratio": rms}
-            ransac = RansacConfig(
-                distance_threshold_m=band_m, min_fraction=0.03, max_planes=4, **extra
-            )
-            surfaces = surfaces_from_cloud(
-                points, t, seed=self.seed, intrinsics=frame.intrinsics, ransac=ransac
-            )
-            base = _base_on_path(surfaces)
-            others = [s for s in surfaces if s is not base]
-            target = choose_target(others, path_half_width_m=FOOT_WIDTH_M / 2)
-            if base is not None and target is not None:
-                break
-        self.perception_wall_s = time.perf_counter() - start
+        base, target = self._perceive(frame)
         if base is None:
             self.refusal = Refusal("no steel seen ahead on the member the robot stands on")
             return

@@ -57,6 +57,8 @@ class SafetyMonitor:
         self.wheel_geom = np.zeros(m.ngeom, dtype=bool)
         for w in ("front_left", "front_right", "rear_left", "rear_right"):
             self.wheel_geom[m.geom(f"{prefix}{w}_wheel").id] = True
+        root = m.body_rootid[self.twin.root_body]
+        self._root_dof = int(m.jnt_dofadr[m.body_jntadr[root]])  # the free joint's linear part
 
     @property
     def total_violations(self) -> int:
@@ -103,7 +105,7 @@ class SafetyMonitor:
             | (self.robot_geom[g2] & self.steel_geom[g1])
         )
         attached = bool(np.any(robot_steel)) or any(np.isfinite(tw.magnets.gap_m))
-        dof = tw.model.jnt_dofadr[tw.model.body_jntadr[tw.model.body_rootid[tw.root_body]]]
+        dof = self._root_dof
         speed = float(np.linalg.norm(d.qvel[dof : dof + 3]))
         if attached and speed < self.fall_speed_m_s:
             self._detached_since = None

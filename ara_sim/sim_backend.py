@@ -112,6 +112,12 @@ class SimBackend:
             "acc": [adr(f"{f}_imu_accel") for f in FEET],
             "force": [adr(f"{f}_array_force") for f in FEET],
         }
+        # index arrays read in one go each tick (float64 to Python floats, the same values)
+        for key in ("jpos", "jvel"):
+            self._adr[key] = np.array(self._adr[key])
+        for key in ("enc", "wvel"):  # each foot's two wheels
+            per_foot = np.array(self._adr[key]).reshape(2, 2)
+            self._adr[f"{key}_of"] = per_foot
 
     def activate(self) -> None:
         if self.twin is None:
@@ -160,17 +166,17 @@ class SimBackend:
                 gap += float(self._rng.normal(0.0, self.config.gap_noise_m))
             f = a["force"][k]
             force = float(np.linalg.norm(sd[f + 1 : f + 4])) if sd[f] > 0 else 0.0
-            w = (2 * k, 2 * k + 1)
+            q, g, c = a["quat"][k], a["gyro"][k], a["acc"][k]
             feet.append(
                 FootState(
                     magnet_mode=tw.modes[k],
                     gap_m=gap,
                     contact_force_n=force,
-                    wheel_angle_rad=(float(sd[a["enc"][w[0]]]), float(sd[a["enc"][w[1]]])),
-                    wheel_speed_rad_s=(float(sd[a["wvel"][w[0]]]), float(sd[a["wvel"][w[1]]])),
-                    imu_quat_wxyz=tuple(float(v) for v in sd[a["quat"][k] : a["quat"][k] + 4]),
-                    imu_gyro_rad_s=tuple(float(v) for v in sd[a["gyro"][k] : a["gyro"][k] + 3]),
-                    imu_accel_m_s2=tuple(float(v) for v in sd[a["acc"][k] : a["acc"][k] + 3]),
+                    wheel_angle_rad=tuple(sd[a["enc_of"][k]].tolist()),
+                    wheel_speed_rad_s=tuple(sd[a["wvel_of"][k]].tolist()),
+                    imu_quat_wxyz=tuple(sd[q : q + 4].tolist()),
+                    imu_gyro_rad_s=tuple(sd[g : g + 3].tolist()),
+                    imu_accel_m_s2=tuple(sd[c : c + 3].tolist()),
                 )
             )
         depth = None
@@ -179,8 +185,8 @@ class SimBackend:
             self._next_frame_s += 1.0 / (self.config.camera_rate_hz or self.config.sensor.rate_hz)
         return Observation(
             time_s=tw.time_s,
-            joint_pos_rad=tuple(float(sd[i]) for i in a["jpos"]),
-            joint_vel_rad_s=tuple(float(sd[i]) for i in a["jvel"]),
+            joint_pos_rad=tuple(sd[a["jpos"]].tolist()),
+            joint_vel_rad_s=tuple(sd[a["jvel"]].tolist()),
             feet=(feet[0], feet[1]),
             depth=depth,
         )

@@ -47,7 +47,7 @@ from controllers.hardware import Command, MagnetMode, Observation
 from controllers.kinematics import ArmKinematics, Foot, home_arm, invert
 from controllers.reach import APPROACH_M, IK_SEEDS, IKReach
 from controllers.robot import RobotGeometry
-from perception.boundary import to_plane_2d
+from perception.boundary import plane_basis
 from planners.jump import JumpPlan, Step
 from planners.surfaces import FOOT_LENGTH_M
 
@@ -188,6 +188,7 @@ class InchwormJump:
         self.cfg = config or JumpConfig()
         self.geo = geometry or RobotGeometry()
         self.ik_home = home_arm()
+        self._solids: dict[int, tuple] = {}  # id(surface) -> (surface, grown outline, u, v)
         self.phase = Phase.DRIVE if plan.drive_m > 1e-3 else Phase.CLAMP
         self.modes = [U, U]
         self.step_index = 0
@@ -558,12 +559,23 @@ class InchwormJump:
         for surface in (self.plan.base, self.plan.target):
             if surface is None or surface.outline.is_empty:
                 continue
-            depth = (pts - surface.origin) @ surface.normal
-            xy = to_plane_2d(pts, surface.origin, surface.normal)
-            over = shapely.contains_xy(surface.outline.buffer(0.05), xy[:, 0], xy[:, 1])
+            grown, u, v = self._solid(surface)
+            d = pts - surface.origin
+            depth = d @ surface.normal
+            over = shapely.contains_xy(grown, d @ u, d @ v)  # in-plane, as `to_plane_2d`
             if over.any():
                 clearance = min(clearance, float(depth[over].min()))
         return clearance
+
+    def _solid(self, surface) -> tuple[shapely.Geometry, np.ndarray, np.ndarray]:
+        """The surface's outline 5 cm more all round (prepared) and its plane's in-plane axes:
+        made once per surface (a transfer's path check asks for them thousands of times)."""
+        kept = self._solids.get(id(surface))
+        if kept is None or kept[0] is not surface:
+            grown = surface.outline.buffer(0.05)
+            shapely.prepare(grown)
+            kept = self._solids[id(surface)] = (surface, grown, *plane_basis(surface.normal))
+        return kept[1:]
 
     def _feet_apart(self, pose: np.ndarray) -> bool:
         """The swing foot's housing at `pose` (base frame) and the base foot's housing and

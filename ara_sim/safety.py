@@ -93,9 +93,9 @@ class SafetyMonitor:
             self._violate("physics_unstable")
             self.falls += 1
             self.events.append(SafetyEvent(tw.time_s, "fall", "physics became unstable"))
-        n = d.ncon
-        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
-        active = d.contact.efc_address[:n] >= 0
+        n, contact = d.ncon, d.contact
+        g1, g2 = contact.geom1[:n], contact.geom2[:n]
+        active = contact.efc_address[:n] >= 0
         wheel_other = np.where(self.wheel_geom[g1], g2, np.where(self.wheel_geom[g2], g1, -1))
         touching = active & (wheel_other >= 0)
         if np.any(touching & ~self.steel_geom[np.maximum(wheel_other, 0)]):

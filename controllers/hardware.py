@@ -13,6 +13,7 @@ arm joints are ordered joint1 (at the front foot) .. joint6 (at the rear foot).
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -87,6 +88,15 @@ class Observation:
     faults: frozenset[str] = frozenset()
 
 
+def _numbers(values) -> tuple[float, ...] | None:
+    """`values` as a tuple of finite floats, or None if any is not one (or it is no sequence)."""
+    try:
+        out = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        return None
+    return out if all(map(math.isfinite, out)) else None
+
+
 @dataclass(frozen=True)
 class Command:
     """One control tick's command. Validated on construction: a bad command never exists."""
@@ -96,13 +106,13 @@ class Command:
     magnet_modes: tuple[MagnetMode, MagnetMode] = (MagnetMode.UNTOUCHED, MagnetMode.UNTOUCHED)
 
     def __post_init__(self) -> None:
-        speeds = tuple(float(s) for s in self.wheel_speed_rad_s)
-        if len(speeds) != N_WHEELS or not all(np.isfinite(speeds)):
+        speeds = _numbers(self.wheel_speed_rad_s)
+        if speeds is None or len(speeds) != N_WHEELS:
             raise CommandError(f"wheel_speed_rad_s must be {N_WHEELS} finite numbers")
         object.__setattr__(self, "wheel_speed_rad_s", speeds)
         if self.joint_target_rad is not None:
-            target = tuple(float(q) for q in self.joint_target_rad)
-            if len(target) != N_JOINTS or not all(np.isfinite(target)):
+            target = _numbers(self.joint_target_rad)
+            if target is None or len(target) != N_JOINTS:
                 raise CommandError(f"joint_target_rad must be {N_JOINTS} finite numbers or None")
             object.__setattr__(self, "joint_target_rad", target)
         modes = tuple(self.magnet_modes)

@@ -66,8 +66,13 @@ class RouteResult:
         return tuple((s.u, s.v, s.deadhead) for s in self.steps)
 
 
-def inspection_route(graph_or_edges: object, start: Hashable, end: Hashable,
-                     method: str = "exact", required: object = None) -> RouteResult:
+def inspection_route(
+    graph_or_edges: object,
+    start: Hashable,
+    end: Hashable,
+    method: str = "exact",
+    required: object = None,
+) -> RouteResult:
     """Shortest walk from `start` to `end` over every required member (see module docstring).
 
     graph_or_edges: a networkx (Multi)Graph with edge attr `length`, a `StructureGraph`, an
@@ -86,8 +91,9 @@ def inspection_route(graph_or_edges: object, start: Hashable, end: Hashable,
     adjacency = _adjacency(edges)
     count, labels = connected_components(adjacency, directed=False)
     if count > 1:
-        raise DisconnectedGraph([[edges.nodes[i] for i in np.flatnonzero(labels == c)]
-                                 for c in range(count)])
+        raise DisconnectedGraph(
+            [[edges.nodes[i] for i in np.flatnonzero(labels == c)] for c in range(count)]
+        )
     walked = edges.required.astype(np.int64)
     exact = True
     links = _link_pieces(edges, adjacency, s, t)
@@ -99,8 +105,11 @@ def inspection_route(graph_or_edges: object, start: Hashable, end: Hashable,
             raise RouteError("method 'thesis' needs every member required")
         extra = _thesis_extra(edges, s, t)
     else:
-        degree = np.bincount(np.concatenate([edges.u, edges.v]),
-                             weights=np.concatenate([walked, walked]), minlength=n)
+        degree = np.bincount(
+            np.concatenate([edges.u, edges.v]),
+            weights=np.concatenate([walked, walked]),
+            minlength=n,
+        )
         odd = degree.astype(np.int64) % 2 == 1
         odd[s] ^= True
         odd[t] ^= True
@@ -141,8 +150,9 @@ def _link_pieces(edges: EdgeList, adjacency, s: int, t: int) -> np.ndarray:
     dist = np.empty((len(pieces), len(pieces)))
     runs = []
     for i, nodes in enumerate(members):
-        d, p, _ = dijkstra(adjacency, directed=False, indices=nodes, min_only=True,
-                           return_predecessors=True)
+        d, p, _ = dijkstra(
+            adjacency, directed=False, indices=nodes, min_only=True, return_predecessors=True
+        )
         runs.append((d, p))
         dist[i] = [d[other].min() for other in members]
     tree = nx.minimum_spanning_tree(nx.from_numpy_array(dist))
@@ -188,8 +198,10 @@ def _thesis_extra(edges: EdgeList, s: int, t: int) -> np.ndarray:
     else:
         ds = nx.single_source_dijkstra_path_length(g, s, weight="length")
         dt = nx.single_source_dijkstra_path_length(g, t, weight="length")
-        c1, c2 = min(((a, b) for a in sorted(odd) for b in sorted(odd) if a != b),
-                     key=lambda ab: ds[ab[0]] + dt[ab[1]])
+        c1, c2 = min(
+            ((a, b) for a in sorted(odd) for b in sorted(odd) if a != b),
+            key=lambda ab: ds[ab[0]] + dt[ab[1]],
+        )
         add_path(s, c1)
         add_path(t, c2)
         remaining = odd - {c1, c2}
@@ -198,8 +210,9 @@ def _thesis_extra(edges: EdgeList, s: int, t: int) -> np.ndarray:
     return extra + tjoin_closure(edges, terminals)
 
 
-def _walk(edges: EdgeList, walked: np.ndarray, s: int, t: int, method: str,
-          exact: bool) -> RouteResult:
+def _walk(
+    edges: EdgeList, walked: np.ndarray, s: int, t: int, method: str, exact: bool
+) -> RouteResult:
     ids = np.repeat(np.arange(edges.num_members), walked)
     if ids.size == 0:
         return RouteResult(0.0, 0.0, 0.0, (edges.nodes[s],), (), method, exact)
@@ -209,8 +222,8 @@ def _walk(edges: EdgeList, walked: np.ndarray, s: int, t: int, method: str,
     nodes, via = euler_trail(edges.num_nodes, u, v, s)
     if s != t:
         i = via.index(ids.size)  # the phantom runs nodes[i] -> nodes[i + 1]
-        nodes = nodes[i + 1:] + nodes[1:i + 1]
-        via = via[i + 1:] + via[:i]
+        nodes = nodes[i + 1 :] + nodes[1 : i + 1]
+        via = via[i + 1 :] + via[:i]
         if nodes[0] != s:
             nodes, via = nodes[::-1], via[::-1]
     seen = bytearray(edges.num_members)
@@ -219,11 +232,19 @@ def _walk(edges: EdgeList, walked: np.ndarray, s: int, t: int, method: str,
     steps = []
     for a, b, k in zip(nodes[:-1], nodes[1:], via, strict=True):
         member = members[k]
-        steps.append(RouteStep(names[a], names[b], member, lengths[member],
-                               bool(seen[member]) or not required[member]))
+        steps.append(
+            RouteStep(
+                names[a],
+                names[b],
+                member,
+                lengths[member],
+                bool(seen[member]) or not required[member],
+            )
+        )
         seen[member] = 1
     required_length = float(edges.length[edges.required].sum())
     length = float(edges.length[ids].sum())
     order = (edges.nodes[s],) + tuple(st.v for st in steps)
-    return RouteResult(length, required_length, length - required_length, order, tuple(steps),
-                       method, exact)
+    return RouteResult(
+        length, required_length, length - required_length, order, tuple(steps), method, exact
+    )

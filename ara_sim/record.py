@@ -27,6 +27,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+import uuid
 from pathlib import Path
 
 import mujoco
@@ -101,7 +102,9 @@ class Recorder(LayerLogger):
         self.frame_period_s = 1.0 / frame_rate_hz if frame_rate_hz > 0 else 0.0
         self._last_frame_s = -np.inf
         self.frames = 0  # depth frames logged
-        self.rec = rr.RecordingStream("ara-sim", recording_id=f"{name}-{seed}")
+        # one id per recording: the viewer merges recordings that share one (a run of the same
+        # seed on another backend, with faults or from another commit is a different recording)
+        self.rec = rr.RecordingStream("ara-sim", recording_id=str(uuid.uuid4()))
         self.rec.save(str(self.tmp), default_blueprint=default_blueprint())
         self.rec.send_recording_name(f"{name} seed {seed}")
         self.rec.send_property(

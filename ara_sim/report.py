@@ -34,6 +34,12 @@ TIMING = {
 }
 
 
+def _cell(text: str) -> str:
+    """`text` as one Markdown table cell: a failure reason can hold an exception's `|` or
+    newlines, which would split the row."""
+    return " ".join(str(text).split()).replace("|", r"\|")
+
+
 def _is_trial(trial) -> bool:
     return (
         isinstance(trial, dict)
@@ -245,12 +251,12 @@ def build_report(directory: str | Path, out: str | Path) -> tuple[Path, list[str
     ]
     for name, s in summaries.items():
         lines.append(
-            f"| {name} | {s['trials']} | {s['successes']} | {s['success_rate']:.1%} "
+            f"| {_cell(name)} | {s['trials']} | {s['successes']} | {s['success_rate']:.1%} "
             f"| [{s['wilson_low']:.1%}, {s['wilson_high']:.1%}] | {s['falls']} "
             f"| {s['refused']} | {s.get('safety_violations', 0)} |"
         )
     unfinished = [
-        str(p.parent.relative_to(directory))
+        str(p.parent.relative_to(directory)) if p.parent != Path(directory) else str(directory)
         for p in sorted(Path(directory).rglob(TRIALS_FILE))
         if not (p.parent / SUMMARY_FILE).exists()
     ]
@@ -273,7 +279,7 @@ def build_report(directory: str | Path, out: str | Path) -> tuple[Path, list[str
     if reasons:
         _reasons_plot(reasons, out_dir / "failure_reasons.png")
         lines += ["| scenario: reason | trials |", "| --- | ---: |"]
-        lines += [f"| {r} | {c} |" for r, c in reasons.most_common()]
+        lines += [f"| {_cell(r)} | {c} |" for r, c in reasons.most_common()]
         lines += ["", "![failure reasons](failure_reasons.png)", ""]
         for name, s in summaries.items():
             if s["failed_seeds"]:

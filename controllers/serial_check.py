@@ -45,7 +45,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(argv: list[str] | None = None, prog: str = "serial_check") -> int:
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
     add_arguments(parser)
-    args = parser.parse_args(argv)
+    return check(parser.parse_args(argv), prog)
+
+
+def check(args: argparse.Namespace, prog: str = "serial_check") -> int:
+    """Open the link described by `args` (from `add_arguments`), print one line; 0 or 2."""
     if not 0.0 < args.connect_timeout <= 30.0:  # also refuses NaN
         sys.stderr.write(f"{prog}: error: --connect-timeout must be in (0, 30] s\n")
         return EXIT_BAD_INPUT

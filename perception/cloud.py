@@ -48,6 +48,8 @@ class PointCloud:
             pts = as_points(pts)
         if not np.isfinite(pts).all():
             raise InputError("cloud holds NaN or infinite points (build it with from_array)")
+        if pts is self.points and pts.flags.writeable:
+            pts = pts.copy()  # the caller's array stays theirs (and writable)
         pts.setflags(write=False)
         object.__setattr__(self, "points", pts)
 
@@ -134,8 +136,14 @@ def check_transform(transform: np.ndarray) -> np.ndarray:
     if T.shape != (4, 4) or not np.isfinite(T).all():
         raise InputError(f"transform must be a finite 4 x 4 matrix, got shape {T.shape}")
     R = T[:3, :3]
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or not np.allclose(T[3], [0, 0, 0, 1]):
-        raise InputError("transform is not rigid (rotation not orthonormal or bad last row)")
+    if (
+        not np.allclose(R @ R.T, np.eye(3), atol=1e-6)
+        or np.linalg.det(R) <= 0
+        or not np.allclose(T[3], [0, 0, 0, 1])
+    ):
+        raise InputError(
+            "transform is not rigid (rotation not orthonormal, a mirror, or bad last row)"
+        )
     return T
 
 

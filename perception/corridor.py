@@ -7,11 +7,14 @@ foot wide from the base origin to the foot pose: the visible points in it must l
 plane (within a height tolerance) with no stretch along it longer than `max_gap_m` left empty.
 The stretch nearest the robot that the camera cannot see is trusted, as in the thesis.
 
-The gaps are measured in lanes about `lane_m` wide across the corridor, each on its own: steel
-missing down one side of the corridor (a bar that jogs sideways) leaves every position along
-it filled by the other side's points, and only a lane there sees the hole. A lane's own unseen
-near stretch is trusted only as far as the corridor's (plus one gap): a lane first seen far
-beyond the rest starts over air.
+The gaps are measured in lanes about `lane_m` (1 cm) wide across the corridor, each on its own:
+steel missing down one side of the corridor (a bar that jogs sideways) leaves every position
+along it filled by the other side's points, and only a lane there sees the hole. A lane as wide
+as the foot's edge strip keeps a strip of air narrower than it from hiding under the wheel line
+(4 cm lanes passed a 3.5 cm strip of air 55 cm long). Only points on the base plane fill a lane:
+the ground seen through a hole, below it, is no steel to drive on. A lane's own unseen near
+stretch is trusted only as far as the corridor's (plus one gap): a lane first seen far beyond
+the rest starts over air.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ def corridor_clear(
     height_tolerance_m: float = 0.015,
     max_gap_m: float = 0.05,
     max_off_plane: float = 0.02,
-    lane_m: float = 0.04,
+    lane_m: float = 0.01,
 ) -> CorridorCheck:
     """Whether the corridor of `width_m` from (0, 0) to `target_xy` (2,) is continuous steel."""
     target = np.asarray(target_xy, dtype=np.float64).reshape(2)
@@ -55,15 +58,21 @@ def corridor_clear(
     if not inside.any():
         return CorridorCheck(False, 0, 0.0, length, length)
     seen_from = float(s[inside].min())
-    off = float(np.mean(np.abs(pts[inside, 2] - base_height_m) > height_tolerance_m))
+    on_plane = np.abs(pts[inside, 2] - base_height_m) <= height_tolerance_m
+    off = float(1.0 - np.mean(on_plane))
     lanes = max(1, round(width_m / lane_m))
-    lane = np.minimum(
-        ((pts[inside, :2] @ n + width_m / 2) / width_m * lanes).astype(int), lanes - 1
-    )
-    largest = 0.0
-    for k in range(lanes):
-        s_lane = np.sort(s[inside][lane == k])
-        ends = np.concatenate([[seen_from], s_lane, [length]])
-        largest = max(largest, float(np.diff(ends).max()))
+    across = (pts[inside, :2] @ n + width_m / 2) / width_m * lanes
+    lane = np.minimum(across.astype(int), lanes - 1)[on_plane]
+    along = s[inside][on_plane]
+    order = np.lexsort((along, lane))
+    lane, along = lane[order], along[order]
+    # each lane's points from `seen_from` to `length`: the gaps between neighbours in a lane, and
+    # each lane's first and last stretch (a lane with no point is one gap the whole way)
+    inner = np.diff(along)[np.diff(lane) == 0]
+    firsts = np.full(lanes, length)
+    lasts = np.full(lanes, seen_from)
+    np.minimum.at(firsts, lane, along)
+    np.maximum.at(lasts, lane, along)
+    largest = float(max(inner.max(initial=0.0), (firsts - seen_from).max(), (length - lasts).max()))
     clear = off <= max_off_plane and largest <= max_gap_m
     return CorridorCheck(clear, int(inside.sum()), off, largest, seen_from)

@@ -19,8 +19,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controllers.serial_check import main
+    from controllers.serial_check import check
 
-    argv = ["--arduino", args.arduino, "--dynamixel", args.dynamixel, "--baud", str(args.baud)]
-    argv += ["--connect-timeout", repr(args.connect_timeout)]
-    return main(argv, prog="ara-sim link-check")
+    return check(args, prog="ara-sim link-check")

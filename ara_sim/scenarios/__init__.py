@@ -115,6 +115,33 @@ def session(backend, options: RunOptions, name: str):
         backend.close()
 
 
+# the keys issue 5 asks of every `run --json`, whatever the scenario
+RESULT_KEYS = (
+    "success",
+    "falls",
+    "safety_violations",
+    "jumps_attempted",
+    "jumps_succeeded",
+    "refused",
+    "coverage",
+    "route_length_m",
+    "sim_time_s",
+    "wall_time_s",
+)
+
+
+def no_mission() -> dict:
+    """The mission keys of a scenario that neither jumps nor inspects (a drive, a link test):
+    no jump attempted or refused, no bars to cover (coverage None), no route."""
+    return {
+        "jumps_attempted": 0,
+        "jumps_succeeded": 0,
+        "refused": 0,
+        "coverage": None,
+        "route_length_m": None,
+    }
+
+
 def outcome_header(name: str, options: RunOptions, success: bool, safety, guard) -> dict:
     """The keys every scenario's result opens with: what ran, its verdict, and what the twin's
     safety monitor and the robot's guard saw."""

@@ -10,7 +10,7 @@ import numpy as np
 
 from ara_sim.backends import make_backend
 from ara_sim.runner import run_loop
-from ara_sim.scenarios import RunOptions, register, session
+from ara_sim.scenarios import RunOptions, no_mission, register, session
 from ara_sim.sim_backend import SimConfig
 from controllers.drive import DriveConfig, DriveStraight
 from scenes.fixtures import build_fixture
@@ -60,6 +60,7 @@ def run(options: RunOptions) -> dict:
         "odometry_m": controller.driven_m,
         "creep_mm": creep_mm,
         "mujoco_warnings": warnings,
+        **no_mission(),
         "sim_time_s": drive.sim_time_s + hold.sim_time_s,
         "wall_time_s": drive.wall_time_s + hold.wall_time_s,
         "record": options.record,

@@ -14,7 +14,7 @@ import numpy as np
 
 from ara_sim.firmware_twin import WireFaults
 from ara_sim.runner import run_loop
-from ara_sim.scenarios import RunOptions, register
+from ara_sim.scenarios import RunOptions, no_mission, register
 from ara_sim.serial_backend import SerialTwinBackend
 from ara_sim.sim_backend import SimConfig
 from controllers.drive import DriveConfig, DriveStraight
@@ -83,6 +83,7 @@ def run(options: RunOptions) -> dict:
         "reconnects": link["reconnects"],
         "drop_s": [DROP_AT_S, DROP_AT_S + DROP_FOR_S],
         "mujoco_warnings": backend.warnings(),
+        **no_mission(),
         "sim_time_s": stats.sim_time_s,
         "wall_time_s": stats.wall_time_s,
     }

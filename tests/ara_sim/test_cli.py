@@ -134,3 +134,11 @@ def test_link_check_on_a_missing_port_is_one_line():
         "/dev/ara-sim-no-such-bus",
     )
     assert_one_line_error(proc)
+
+
+def test_link_check_takes_a_port_that_starts_with_a_dash():
+    """Its arguments are parsed once: `--arduino=-x` is a port named -x (which does not open),
+    not a second parse's usage message."""
+    proc = cli("link-check", "--arduino=-x", "--connect-timeout", "0.2")
+    assert_one_line_error(proc)
+    assert "expected one argument" not in proc.stderr

@@ -7,14 +7,14 @@ import json
 import pytest
 
 from ara_sim.cli import main
+from ara_sim.scenarios import RESULT_KEYS
 
 
 @pytest.mark.slow
 def test_link_loss_scenario_json(capsys):
     assert main(["run", "link-loss", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    for key in ("success", "falls", "safety_violations", "sim_time_s", "wall_time_s"):
-        assert key in out
+    assert set(RESULT_KEYS) <= set(out), set(RESULT_KEYS) - set(out)
     assert out["success"] is True
     assert out["falls"] == 0 and out["safety_violations"] == 0
     assert 0.0 < out["watchdog_stop_ms"] <= 100.0

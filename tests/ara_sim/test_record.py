@@ -312,3 +312,14 @@ def test_a_recorder_that_fails_to_open_leaves_nothing_behind(tmp_path):
     with pytest.raises(AttributeError):
         Recorder(tmp_path / "a.rrd", NotATwin())
     assert list(tmp_path.iterdir()) == []
+
+
+def test_two_recordings_of_the_same_run_have_their_own_ids(tmp_path):
+    """The viewer merges recordings that share an id: a run on another backend or with faults,
+    same scenario and seed, must not land on the first one's timeline."""
+    ids = []
+    for k in range(2):
+        rec = Recorder(tmp_path / f"{k}.rrd", Twin(build_scene("k", 0)), "inspect-k", 0)
+        rec.close()
+        ids.append(RrdReader(tmp_path / f"{k}.rrd").recordings()[0].recording_id)
+    assert ids[0] != ids[1]

@@ -201,3 +201,15 @@ def test_a_damaged_trials_file_is_one_line_and_writes_nothing(tmp_path, capsys, 
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, err
     assert "trials.jsonl:" in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_reason_with_pipes_and_newlines_stays_one_table_row(tmp_path):
+    trials = _jump_trials(4, failures=1)
+    trials[0]["failure_reason"] = "ValueError: boom | pipe\nnext line"
+    _write_trials(tmp_path / "runs", trials)
+    path, _ = build_report(tmp_path / "runs", tmp_path / "out")
+    md = path.read_text()
+    rows = [ln for ln in md.splitlines() if "boom" in ln]
+    assert rows == [r"| jump-random: ValueError: boom \| pipe next line | 1 |"]
+    unfinished = next(ln for ln in md.splitlines() if ln.startswith("Unfinished batches"))
+    assert unfinished.endswith(f": {tmp_path / 'runs'}")  # the directory itself, not "."

@@ -72,10 +72,11 @@ def test_frames_go_only_to_a_controller_that_wants_them(kind):
 @pytest.mark.parametrize("name, seed", [("drive-wall", 0), ("jump-perpendicular", 3)])
 def test_a_recorded_run_is_the_same_run(tmp_path, name, seed):
     from ara_sim.batch import comparable
-    from ara_sim.scenarios import RunOptions, get
+    from ara_sim.scenarios import RESULT_KEYS, RunOptions, get
 
     scenario = get(name)
     plain = scenario.run(RunOptions(seed=seed))
+    assert set(RESULT_KEYS) <= set(plain), set(RESULT_KEYS) - set(plain)  # issue 5's keys
     recorded = scenario.run(RunOptions(seed=seed, record=str(tmp_path / "run.rrd")))
     assert (tmp_path / "run.rrd").stat().st_size > 0
     recorded.pop("record", None), plain.pop("record", None)

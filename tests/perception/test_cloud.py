@@ -103,6 +103,13 @@ def test_points_are_read_only(cloud):
         cloud.points[0, 0] = 5.0
 
 
+def test_the_callers_array_stays_writable_and_apart():
+    pts = np.zeros((4, 3))
+    cloud = PointCloud(pts, "robot")
+    pts[0, 0] = 1.0  # would raise if the cloud had frozen the caller's array
+    assert cloud.points[0, 0] == 0.0
+
+
 def test_pass_through_keeps_the_band(cloud):
     got = pass_through(cloud, 2, -0.2, 0.3)
     z = cloud.points[:, 2]
@@ -140,7 +147,15 @@ def test_to_robot_is_eq_3_3(cloud):
         to_robot(got, T)
 
 
-@pytest.mark.parametrize("bad", [np.eye(3), np.diag([2.0, 1, 1, 1]), np.full((4, 4), np.nan)])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.eye(3),
+        np.diag([2.0, 1, 1, 1]),
+        np.full((4, 4), np.nan),
+        np.diag([1.0, -1, 1, 1]),  # a mirror: orthonormal, det -1
+    ],
+)
 def test_to_robot_rejects_non_rigid(cloud, bad):
     with pytest.raises(InputError):
         to_robot(cloud, bad)

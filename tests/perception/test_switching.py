@@ -50,7 +50,7 @@ def _grid_on(steel, spacing=0.004):
     return g[shapely.contains_xy(steel, *g.T)]
 
 
-@pytest.mark.parametrize("jog_m", [0.0, 0.05, 0.10, 0.15])
+@pytest.mark.parametrize("jog_m", [0.0, 0.02, 0.05, 0.07, 0.08, 0.09, 0.10, 0.15])
 def test_corridor_is_clear_exactly_when_it_lies_on_the_steel(jog_m):
     """A bar that jogs sideways at x = 0.45: every position along the corridor still has points
     (on its other side); the truth is how much of the corridor's rectangle is off the steel."""
@@ -61,8 +61,21 @@ def test_corridor_is_clear_exactly_when_it_lies_on_the_steel(jog_m):
     off_width_m = box(0.0, -width / 2, 1.0, width / 2).difference(steel).area / 0.55
     if off_width_m < 1e-9:
         assert check.clear
-    else:  # a strip as wide as a lane (4 cm) or more off the steel is seen
-        assert off_width_m >= 0.04 and not check.clear and check.largest_gap_m > 0.05
+    else:  # a strip of air along the corridor's edge as wide as a lane (1 cm) or more is seen
+        assert off_width_m >= 0.01 and not check.clear and check.largest_gap_m > 0.05
+
+
+def test_ground_seen_through_a_hole_does_not_fill_it():
+    """A 10 cm hole across the whole corridor with the ground 20 cm below it, sparsely seen
+    through the hole: those points are no steel, so the corridor is not clear."""
+    steel = box(-0.5, -0.15, 0.40, 0.15).union(box(0.50, -0.15, 1.5, 0.15))
+    xy = _grid_on(steel)
+    hole = _grid_on(box(0.40, -0.15, 0.50, 0.15))
+    hole = hole[np.random.default_rng(0).random(len(hole)) < 0.15]
+    pts = np.r_[np.c_[xy, np.zeros(len(xy))], np.c_[hole, np.full(len(hole), -0.2)]]
+    check = corridor_clear(pts, np.array([1.0, 0.0]), 0.19)
+    assert check.off_plane_fraction < 0.02  # few enough not to fail the off-plane limit alone
+    assert not check.clear and check.largest_gap_m >= 0.09
 
 
 def test_a_lane_first_seen_far_beyond_the_rest_starts_over_air():

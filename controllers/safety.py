@@ -5,7 +5,9 @@ Checked every control tick against the latest observation (issue 5's invariants)
 - `both_released`: a command that releases both arrays;
 - `release_unconfirmed`: releasing an array while the other foot's array is not touched *and*
   confirmed (gap sensor at contact and contact force present);
-- `unsupported`: keeping an array released while the other one is not commanded touched;
+- `unsupported`: keeping an array released while the other one is not commanded touched, or
+  letting a touched array go (to untouched or released) while the other foot is not holding:
+  released (now or by this command) or off the steel, and not confirmed;
 - `wheels_outside_mobile`: wheel speeds while an array is commanded out of untouched mode;
 - `joint_limits`: joint targets outside the joint ranges;
 - `link_lost`: any motion while the backend reports its link lost (safe hold);
@@ -102,6 +104,19 @@ class SafetyGuard:
             if modes[k] is R and modes[1 - k] is not T:
                 self._flag("unsupported")  # a foot off its magnets: the other must hold on
                 modes[1 - k] = T
+        for k in (0, 1):
+            other = obs.feet[1 - k]
+            other_off = (
+                current[1 - k] is R or modes[1 - k] is R or not (other.gap_m <= cfg.steel_gap_m)
+            )
+            if (
+                current[k] is T
+                and modes[k] is not T
+                and other_off
+                and not confirmed(obs, 1 - k, cfg)
+            ):
+                self._flag("unsupported")  # the only foot holding on would let go
+                modes[k] = T
         if moving and any(m is not U for m in modes):
             self._flag("wheels_outside_mobile")
             wheels, moving = (0.0, 0.0, 0.0, 0.0), False

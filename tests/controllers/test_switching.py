@@ -85,6 +85,19 @@ def check(obs: Observation, cmd: Command) -> list[str]:
             broken.append("released without the other foot confirmed")
         if modes[k] is MagnetMode.RELEASED and modes[1 - k] is not MagnetMode.TOUCHED:
             broken.append("a released foot without the other one touched")
+        other = obs.feet[1 - k]
+        other_in_air = (
+            current[1 - k] is MagnetMode.RELEASED
+            or modes[1 - k] is MagnetMode.RELEASED
+            or not (other.gap_m <= 0.01)
+        )
+        if (
+            current[k] is MagnetMode.TOUCHED
+            and modes[k] is not MagnetMode.TOUCHED
+            and other_in_air
+            and not confirmed(obs, 1 - k)
+        ):
+            broken.append("the only holding array let go")
     if moving and any(m is not MagnetMode.UNTOUCHED for m in modes):
         broken.append("wheels outside mobile mode")
     if moving and not obs.link_ok:
@@ -185,3 +198,35 @@ def test_the_guard_really_intervenes():
     guard = SafetyGuard()
     assert check(obs, guard.filter(obs, raw)) == []
     assert guard.violations["release_unconfirmed"] == 1 and guard.violations["joint_limits"] == 1
+
+
+def _foot(mode, gap_m, force_n):
+    return FootState(mode, gap_m, force_n, (0, 0), (0, 0), (1, 0, 0, 0), (0, 0, 0), (0, 0, 0))
+
+
+def test_the_only_holding_array_may_not_let_go():
+    """Front released mid-swing 5 cm off the steel, rear touched and confirmed: a command that
+    takes the rear to untouched would leave no array holding; it stays touched."""
+    obs = Observation(
+        0.0,
+        (0.0,) * 6,
+        (0.0,) * 6,
+        (_foot(MagnetMode.RELEASED, 0.05, 0.0), _foot(MagnetMode.TOUCHED, 0.0, 1500.0)),
+    )
+    U, T = MagnetMode.UNTOUCHED, MagnetMode.TOUCHED
+    for raw_modes in ((U, U), (T, U)):
+        raw = Command(magnet_modes=raw_modes)
+        assert "the only holding array let go" in check(obs, raw)
+        guard = SafetyGuard()
+        sent = guard.filter(obs, raw)
+        assert sent.magnet_modes[1] is T and check(obs, sent) == []
+        assert guard.violations["unsupported"] == 1
+    # both feet on the steel, the front confirmed: re-forming mobile mode (both untouched) is fine
+    both = Observation(
+        0.0,
+        (0.0,) * 6,
+        (0.0,) * 6,
+        (_foot(T, 0.0, 1500.0), _foot(T, 0.0, 1500.0)),
+    )
+    guard = SafetyGuard(strict=True)
+    assert guard.filter(both, Command(magnet_modes=(U, U))).magnet_modes == (U, U)

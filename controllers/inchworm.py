@@ -3,9 +3,9 @@
 Given a `planners.jump.JumpPlan` (poses in the perception frame), the controller drives to the
 convenient pose P_conv, then for every step: clamps the base foot (touched) and waits until its
 adhesion is confirmed (gap at contact and contact force present), releases the swinging foot,
-lifts it, carries it above the target and descends along the target's normal with mink
-differential IK in the loop (`controllers.arm_ik`), touches down, and confirms the new adhesion
-before the next step may release anything. After the last step both arrays go untouched and the
+lifts it with mink differential IK in the loop (`controllers.arm_ik`), carries it above the
+target, descends along the target's normal, touches down, and confirms the new adhesion before
+the next step may release anything. After the last step both arrays go untouched and the
 arm returns to the mobile pose.
 
 Adhesion counts as confirmed only when it holds for several ticks in a row (one tick at contact
@@ -13,10 +13,18 @@ force can be the edge of a tilted foot). After touch-down the foot is pressed a 
 into the face toward its planned pose, which turns a foot that met the steel on one edge flat.
 The swinging array backs off to untouched before it is released. The carry to the transfer
 pose above the target moves in joint space: the joints that land the foot are solved before it
-moves (from the current joints and the planner's seeds), and the straight joint path to them,
-through a via pose if need be, or one found by a seeded RRT-connect, is checked to keep the foot
-2.5 cm out of the known steel (base and target) and clear of the other foot; only if none is
-found does the carry track Cartesian poses through a via pose kept clear of the target plane.
+moves (from the current joints and the planner's seeds), with the descent line above the target
+on their branch (`controllers.descent_line`: joints for the foot every few millimetres along
+the target's normal, each solved from the last); the carry ends at the line's top, and the
+approach and the descent follow the line in joint space (tracked with the IK tick by tick, the
+descent onto a target tilted 11-23 deg drifted onto another branch and stalled at a singular
+arm 3 cm above the face). The straight joint path to the line's top, through a via pose if need
+be, or one found by a seeded RRT-connect (`controllers.joint_search`), is checked to keep the
+foot 2.5 cm out of the known steel (base and target), above the lowest known steel, and clear of
+the other foot (`controllers.steel_clearance`); only if none is found do the carry, approach
+and descent track Cartesian poses with the IK, through a via pose kept clear of the target
+plane. A foot lifted beside a higher surface (within the path check's margin round a step's
+edge) lifts on before its carry is planned.
 The press after touch-down turns the foot flat where it touched. A landed foot is booked flat on
 the surface it landed on. Driving ramps its speed up (a wheel step slips on low-friction
 steel). Once both feet are down the arm takes the joints that put both soles flat on one plane
@@ -40,32 +48,19 @@ import enum
 from dataclasses import dataclass
 
 import numpy as np
-import shapely
 
 from controllers.arm_ik import ArmIK, pose_error
+from controllers.descent_line import LinePoint, descent_line
 from controllers.hardware import Command, MagnetMode, Observation
+from controllers.joint_search import rrt_connect, shortcut
 from controllers.kinematics import ArmKinematics, Foot, home_arm, invert
 from controllers.reach import APPROACH_M, IK_SEEDS, IKReach
 from controllers.robot import RobotGeometry
-from perception.boundary import plane_basis
+from controllers.steel_clearance import FOOT_POINTS, KnownSteel, feet_apart
 from planners.jump import JumpPlan, Step
 from planners.surfaces import FOOT_LENGTH_M
 
 T, U, R = MagnetMode.TOUCHED, MagnetMode.UNTOUCHED, MagnetMode.RELEASED
-
-_GEO = RobotGeometry()
-_FOOT_HALF = np.array([_GEO.foot_length_m, _GEO.foot_width_m, _GEO.foot_height_m]) / 2
-_FOOT_CENTRE = np.array([0.0, 0.0, _FOOT_HALF[2]])  # the housing's centre in the foot frame
-# the housing's corners, edge midpoints and face centres (homogeneous, foot frame): a path
-# check samples these against the steel and the other foot
-_CUBE = np.stack(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1]), -1).reshape(-1, 3)
-_CUBE = _CUBE[np.any(_CUBE != 0, axis=1)]
-_FOOT_POINTS = np.array([[*(_FOOT_CENTRE + _FOOT_HALF * c), 1.0] for c in _CUBE])
-# the base foot's keep-out box: its housing and the pillar on it, up to the first joint
-_PILLAR_TOP_M = _GEO.foot_height_m + 0.02 + _GEO.arm_offsets_m[0]
-_KEEP_OUT_HALF = np.array([_FOOT_HALF[0], _FOOT_HALF[1], _PILLAR_TOP_M / 2])
-_KEEP_OUT_CENTRE = np.array([0.0, 0.0, _PILLAR_TOP_M / 2])
-_KEEP_OUT_POINTS = np.array([[*(_KEEP_OUT_CENTRE + _KEEP_OUT_HALF * c), 1.0] for c in _CUBE])
 
 
 @dataclass(frozen=True)
@@ -92,6 +87,7 @@ class JumpConfig:
     rot_speed_rad_s: float = 0.45
     descend_speed_m_s: float = 0.03
     descend_overshoot_m: float = 0.02
+    contact_grace_s: float = 0.3  # a descent line's end is held this long before aborting
     segment_timeout_s: float = 12.0
     settle_s: float = 0.6
     drive_speed_m_s: float = 0.08
@@ -108,7 +104,7 @@ class JumpConfig:
     surface_margin_m: float = 0.025  # a transfer's foot stays this far out of the steel
     turn_clearance_m: float = 0.12  # a foot turning to face the target does so this far off it
     feet_margin_m: float = 0.01  # a transfer's foot keeps this far from the other foot
-    search_iterations: int = 600  # joint-space path search (RRT-connect) when no via clears
+    search_iterations: int = 2000  # joint-space path search (RRT-connect) when no via clears
     search_step_rad: float = 0.3
     search_resolution_rad: float = 0.05  # a leg is checked this densely
     lift_more_m: float = 0.08  # a transfer may first rise this much higher above its lift-off
@@ -188,7 +184,7 @@ class InchwormJump:
         self.cfg = config or JumpConfig()
         self.geo = geometry or RobotGeometry()
         self.ik_home = home_arm()
-        self._solids: dict[int, tuple] = {}  # id(surface) -> (surface, grown outline, u, v)
+        self._steel = KnownSteel((plan.base, plan.target))  # a carry's path checks
         self.phase = Phase.DRIVE if plan.drive_m > 1e-3 else Phase.CLAMP
         self.modes = [U, U]
         self.step_index = 0
@@ -204,7 +200,11 @@ class InchwormJump:
         self.pose[Foot.REAR][0, 3] = -self.geo.foot_spacing_m
         self._segment: tuple[np.ndarray, np.ndarray, float] | None = None
         self._progress = 0.0  # along the current segment, 0..1
-        self._joint_path: list[np.ndarray] = []  # joint waypoints of a joint-space transfer
+        self._joint_path: list[tuple] = []  # (joints, duration [s]) legs in joint space
+        self._leg_from: np.ndarray | None = None  # where the current leg started
+        self._leg_s = 0.0  # along it, 0..1
+        self._line: list[LinePoint] = []  # the current step's descent line (joint transfer)
+        self._lifted_more = False  # the current lift has gone on by `lift_more_m`
         self._press_goal: np.ndarray | None = None  # base frame: the touch-down press's goal
         self._weak_ticks = 0
         self._clamp_force = 0.0
@@ -293,7 +293,7 @@ class InchwormJump:
         planned = invert(self._planned[other]) @ target
         actual = invert(self.pose[other]) @ target
         y_plan, y_now = float(planned[1, 3]), float(actual[1, 3])
-        beside = abs(float(actual[0, 3])) < _GEO.foot_length_m + self.cfg.feet_margin_m
+        beside = abs(float(actual[0, 3])) < FOOT_LENGTH_M + self.cfg.feet_margin_m
         if not beside or y_plan * y_now <= 0.0 or abs(y_now) >= abs(y_plan):
             return target
         side = self.pose[other][:3, 1]
@@ -388,55 +388,83 @@ class InchwormJump:
         Tracking the transfer in Cartesian space, the IK can fold the arm into a joint stop on
         the way (a yaw joint at 2.95 rad, the foot short of its goal). Instead the joints that
         put the foot on the target are found first (from the current joints and the planner's
-        seeds), then those of the transfer pose above it from there (the same branch, so the
-        approach and descent along the normal stay in it); the arm moves straight in joint
-        space, through the via pose if the direct path passes a plane or the base foot.
+        seeds), with the descent line above it on their branch (`controllers.descent_line`);
+        the transfer ends at the line's top and the approach and descent follow the line. The
+        arm moves straight in joint space, through a via pose if the direct path passes a
+        plane or the base foot. Sets `_line` to the chosen end's line.
         """
         base = self.swing.other
         target = self._target_in_base(self.goal)
         q0 = np.asarray(self._q, float)
-        self._clear_m, ends = self._transfer_ends(q0, target)
+        self._clear_m, lines = self._transfer_ends(q0, target)
         clear = _offset(target, self._clear_m)
         lifted = self.kin.swing_in_base(q0, base)
         if self._surface_clearance(lifted) < 0.0:
             return []
-        ends.sort(key=lambda q: float(np.abs(q - q0).max()))
+        lines.sort(key=lambda line: float(np.abs(line[0].q - q0).max()))
         for vias in self._via_candidates(lifted, target, clear):
-            for q1 in ends:
+            for line in lines:
+                q1 = line[0].q
                 qs = self._via_joints(q0, vias, q1)
                 if qs is not None and self._path_clear([q0, *qs, q1]):
+                    self._line = line
                     return [*qs, q1]
         # no straight joint path clears the steel (the foot would swing through an edge):
         # search the joint space for one (RRT-connect, seeded: the same run, the same path)
-        for q1 in ends[:2]:
-            path = self._search_path(q0, q1)
+        for line in lines[:2]:
+            path = self._search_path(q0, line[0].q)
             if path:
+                self._line = line
                 return path
         return []
 
     def _transfer_ends(self, q0: np.ndarray, target: np.ndarray) -> tuple[float, list]:
-        """The transfer pose's height above the target and the joints that reach it.
+        """The transfer pose's height above the target and the descent lines that start there.
 
-        The joints must put the foot on the target (from the current joints or one of the
-        planner's seeds), then `clearance_m` above it, and back. A foot landing at the arm's
-        full stretch (the mobile spacing: the arm straight between the pillars) cannot rise
-        that far above its target; its transfer ends at the approach height instead, where
-        the planner checked that it can.
+        Each line (`descent_line`, highest point first) is on the branch of joints that put
+        the foot on the target (from the current joints or one of the planner's seeds) and
+        reaches `clearance_m` above it. A foot landing at the arm's full stretch (the mobile
+        spacing: the arm straight between the pillars) cannot rise that far above its target;
+        its transfer ends at the approach height instead, where the planner checked that it
+        can. Each line is cut to start at the height returned.
         """
         base = self.swing.other
+        lines, landed = [], []
+        for seed in (q0, *(self.ik_home + k for k in IK_SEEDS)):
+            land = self.ik.reach(seed, base, target)
+            if not land.reachable or any(np.abs(land.q - q).max() < 1e-3 for q in landed):
+                continue  # seeds often converge on the same joints: one line for them
+            landed.append(land.q)
+            line = descent_line(
+                self.ik, base, target, land.q, self.cfg.clearance_m, self.cfg.descend_overshoot_m
+            )
+            if line:
+                lines.append(line)
         for height in (self.cfg.clearance_m, self.cfg.approach_m):
-            clear = _offset(target, height)
-            ends = []
-            for seed in (q0, *(self.ik_home + k for k in IK_SEEDS)):
-                land = self.ik.reach(seed, base, target)
-                if not land.reachable:
+            ends: list[list[LinePoint]] = []
+            for line in lines:
+                if line[0].height_m < height - 1e-9:
                     continue
-                up = self.ik.reach(land.q, base, clear)
-                if up.reachable and self.ik.reach(up.q, base, target).reachable:
-                    ends.append(up.q)
+                cut = [p for p in line if p.height_m <= height + 1e-9]
+                # lines from different landings often meet on the way up: one of each (the
+                # path search below tries the first two)
+                if all(np.abs(cut[0].q - end[0].q).max() > 0.01 for end in ends):
+                    ends.append(cut)
             if ends:
                 return height, ends
         return self.cfg.clearance_m, []
+
+    def _line_path(self, low_m: float, high_m: float, speed_m_s: float) -> list[tuple]:
+        """The legs of `_line` whose lower end lies in [low_m, high_m) [m above the face], as
+        (joints, duration [s]): the foot at `speed_m_s` along the normal, no joint faster
+        than `transfer_speed_rad_s`."""
+        legs = []
+        for a, b in zip(self._line[:-1], self._line[1:], strict=True):
+            if low_m - 1e-9 <= b.height_m < high_m - 1e-9:
+                far = float(np.abs(b.q - a.q).max())
+                dh = a.height_m - b.height_m
+                legs.append((b.q, max(dh / speed_m_s, far / self.cfg.transfer_speed_rad_s)))
+        return legs
 
     def _search_path(self, q0: np.ndarray, q1: np.ndarray) -> list[np.ndarray]:
         """Joint waypoints from q0 to q1 (q0 excluded) whose straight legs all stay clear, by
@@ -459,61 +487,10 @@ class InchwormJump:
             return all(free(a + s * (b - a)) for s in np.linspace(0.0, 1.0, n + 1)[1:])
 
         rng = np.random.default_rng(self.step_index)
-        trees = ([q0], [-1]), ([q1], [-1])
-        swapped = False  # trees[0] grows from q1
-        step = cfg.search_step_rad
-        for _ in range(cfg.search_iterations):
-            sample = rng.uniform(lo, hi)
-            (nodes_a, parent_a), (nodes_b, parent_b) = trees
-            k = int(np.argmin([np.abs(n - sample).max() for n in nodes_a]))
-            d = sample - nodes_a[k]
-            new = nodes_a[k] + d * min(1.0, step / max(float(np.abs(d).max()), 1e-9))
-            if leg_free(nodes_a[k], new):
-                nodes_a.append(new)
-                parent_a.append(k)
-                # connect the other tree toward it, a step at a time
-                j = int(np.argmin([np.abs(n - new).max() for n in nodes_b]))
-                while True:
-                    d = new - nodes_b[j]
-                    far = float(np.abs(d).max())
-                    nxt = nodes_b[j] + d * min(1.0, step / max(far, 1e-9))
-                    if not leg_free(nodes_b[j], nxt):
-                        break
-                    nodes_b.append(nxt)
-                    parent_b.append(j)
-                    j = len(nodes_b) - 1
-                    if far <= step:
-                        path = self._joined(trees)
-                        if swapped:
-                            path.reverse()
-                        return self._shortcut(path, leg_free, rng)[1:]
-            trees = trees[::-1]
-            swapped = not swapped
-        return []
-
-    @staticmethod
-    def _joined(trees) -> list[np.ndarray]:
-        """The path through the two trees just connected: root of the first, its newest node,
-        then back along the second to its root."""
-
-        def back(nodes, parent):
-            path, k = [], len(nodes) - 1
-            while k >= 0:
-                path.append(nodes[k])
-                k = parent[k]
-            return path
-
-        return list(reversed(back(*trees[0]))) + back(*trees[1])[1:]
-
-    @staticmethod
-    def _shortcut(path: list[np.ndarray], leg_free, rng, tries: int = 40) -> list[np.ndarray]:
-        for _ in range(tries):
-            if len(path) < 3:
-                break
-            i, j = sorted(rng.choice(len(path), 2, replace=False))
-            if j - i > 1 and leg_free(path[i], path[j]):
-                path = path[: i + 1] + path[j:]
-        return path
+        path = rrt_connect(
+            q0, q1, leg_free, lo, hi, rng, cfg.search_iterations, cfg.search_step_rad
+        )
+        return shortcut(path, leg_free, rng)[1:] if path else []
 
     def _via_candidates(self, lifted: np.ndarray, target: np.ndarray, clear: np.ndarray):
         """Via poses to try, fewest first: none; the midway pose kept off the target plane;
@@ -526,7 +503,7 @@ class InchwormJump:
         yield [higher]
         yield [higher, mid]
         n, o = target[:3, 2], target[:3, 3]
-        pts = (lifted @ _FOOT_POINTS.T).T[:, :3]
+        pts = (lifted @ FOOT_POINTS.T).T[:, :3]
         backoff = max(0.0, self.cfg.turn_clearance_m - float(((pts - o) @ n).min()))
         back = lifted.copy()
         back[:3, 3] = lifted[:3, 3] + backoff * n
@@ -550,42 +527,13 @@ class InchwormJump:
         return out
 
     def _surface_clearance(self, pose: np.ndarray) -> float:
-        """How far [m] the swing foot's housing at `pose` (base frame) is outside the steel
-        (the known base surface and the target, each a solid below its face within its
-        outline, 5 cm more all round); negative where it is inside."""
-        world = self.pose[self.swing.other] @ pose
-        pts = (world @ _FOOT_POINTS.T).T[:, :3]
-        clearance = np.inf
-        for surface in (self.plan.base, self.plan.target):
-            if surface is None or surface.outline.is_empty:
-                continue
-            grown, u, v = self._solid(surface)
-            d = pts - surface.origin
-            depth = d @ surface.normal
-            over = shapely.contains_xy(grown, d @ u, d @ v)  # in-plane, as `to_plane_2d`
-            if over.any():
-                clearance = min(clearance, float(depth[over].min()))
-        return clearance
-
-    def _solid(self, surface) -> tuple[shapely.Geometry, np.ndarray, np.ndarray]:
-        """The surface's outline 5 cm more all round (prepared) and its plane's in-plane axes:
-        made once per surface (a transfer's path check asks for them thousands of times)."""
-        kept = self._solids.get(id(surface))
-        if kept is None or kept[0] is not surface:
-            grown = surface.outline.buffer(0.05)
-            shapely.prepare(grown)
-            kept = self._solids[id(surface)] = (surface, grown, *plane_basis(surface.normal))
-        return kept[1:]
+        """How far [m] the swing foot's housing at `pose` (base frame) is out of the known
+        steel and above its lowest point (`KnownSteel.clearance`); negative where not."""
+        return self._steel.clearance(self.pose[self.swing.other] @ pose)
 
     def _feet_apart(self, pose: np.ndarray) -> bool:
-        """The swing foot's housing at `pose` (base frame) and the base foot's housing and
-        pillar are at least `feet_margin_m` apart (sampled points of each in the other)."""
-        gap = self.cfg.feet_margin_m
-        pts = (pose @ _FOOT_POINTS.T).T[:, :3]
-        if np.all(np.abs(pts - _KEEP_OUT_CENTRE) < _KEEP_OUT_HALF + gap, axis=1).any():
-            return False
-        back = (invert(pose) @ _KEEP_OUT_POINTS.T).T[:, :3]
-        return not np.all(np.abs(back - _FOOT_CENTRE) < _FOOT_HALF + gap, axis=1).any()
+        """The swing foot at `pose` (base frame) keeps `feet_margin_m` from the base foot."""
+        return feet_apart(pose, self.cfg.feet_margin_m)
 
     def _path_clear(self, waypoints: list[np.ndarray], n: int = 16) -> bool:
         """Every sampled pose of the straight joint path through `waypoints` keeps the foot
@@ -603,15 +551,28 @@ class InchwormJump:
                     return False
         return True
 
+    def _joint_legs(self, waypoints: list[np.ndarray]) -> list[tuple]:
+        """Straight joint-space legs through `waypoints` from the current joints, as (joints,
+        duration [s]): the fastest joint at `transfer_speed_rad_s`."""
+        legs, q = [], self._q
+        for w in waypoints:
+            legs.append((w, float(np.abs(w - q).max()) / self.cfg.transfer_speed_rad_s))
+            q = w
+        return legs
+
     def _joint_step(self) -> bool:
-        """Command the next tick of the joint-space transfer; True once it has ended."""
-        step = self.cfg.transfer_speed_rad_s * self.dt
-        goal = self._joint_path[0]
-        delta = goal - self._q
-        far = float(np.abs(delta).max())
-        self._q = goal.copy() if far <= step else self._q + delta * (step / far)
-        if far <= step:
+        """Command the next tick along `_joint_path`'s legs; True once the last has ended."""
+        if not self._joint_path:
+            return True
+        goal, duration = self._joint_path[0]
+        if self._leg_from is None:
+            self._leg_from, self._leg_s = np.asarray(self._q, float).copy(), 0.0
+        self._leg_s = min(1.0, self._leg_s + self.dt / max(duration, 1e-9))
+        self._q = self._leg_from + self._leg_s * (goal - self._leg_from)
+        if self._leg_s >= 1.0:
+            self._q = goal.copy()
             self._joint_path.pop(0)
+            self._leg_from = None
         return not self._joint_path
 
     def _abort(self, obs: Observation, reason: str) -> None:
@@ -676,12 +637,22 @@ class InchwormJump:
                 self._q = np.asarray(obs.joint_pos_rad, float)
                 self._lift_off = self._swing_in_base(self._q)
                 self._enter(Phase.LIFT, obs)
+                self._lifted_more = False
                 self._start_segment(_offset(self._lift_off, cfg.lift_m), obs)
             return self._cmd(self._q)
         if p is Phase.LIFT:
             if self._track(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
-                self._joint_path = self._plan_transfer()
-                if self._joint_path:
+                lifted = self._swing_in_base(self._q)
+                if not self._lifted_more and self._surface_clearance(lifted) < 0.0:
+                    # lifted beside a higher surface (the target's edge within the path check's
+                    # margin round it, as on a step up): no carry can start there; on up
+                    self._lifted_more = True
+                    self._start_segment(_offset(lifted, cfg.lift_more_m), obs)
+                    return self._cmd(self._q)
+                self._line = []
+                waypoints = self._plan_transfer()
+                if waypoints:
+                    self._joint_path = self._joint_legs(waypoints)
                     self._enter(Phase.TRANSFER, obs, "in joint space")
                 else:
                     self._enter(Phase.TRANSFER, obs)
@@ -690,10 +661,17 @@ class InchwormJump:
             return self._cmd(self._q)
         if p is Phase.TRANSFER and self._joint_path:
             if self._joint_step():
-                self._joint_path = []
-                self._enter(Phase.APPROACH, obs)
-                above = _offset(self._target_in_base(self.goal), cfg.approach_m)
-                self._start_segment(above, obs)
+                # on along the descent line: down to the approach height at the carry's speed
+                self._enter(Phase.APPROACH, obs, "along the descent line")
+                self._joint_path = self._line_path(cfg.approach_m, np.inf, cfg.cart_speed_m_s)
+            return self._cmd(self._q)
+        if p is Phase.APPROACH and self._line:
+            if self._joint_step():
+                self._enter(Phase.DESCEND, obs, "along the descent line")
+                self.modes[self.swing] = T  # array out first: it meets the steel before wheels
+                legs = self._line_path(-np.inf, cfg.approach_m, cfg.descend_speed_m_s)
+                # held at the line's end a moment: the foot lags its command
+                self._joint_path = [*legs, (self._line[-1].q, cfg.contact_grace_s)]
             return self._cmd(self._q)
         if p is Phase.TRANSFER and self._via is not None:
             # the via pose need not be met exactly: on to the transfer pose once near it
@@ -746,6 +724,7 @@ class InchwormJump:
             foot = obs.feet[self.swing]
             if foot.gap_m <= cfg.contact_gap_m or foot.contact_force_n >= cfg.contact_force_n:
                 self._q = np.asarray(obs.joint_pos_rad, float)  # stop pushing
+                self._joint_path, self._leg_from = [], None
                 # the press turns the foot flat where it touched and pushes it `press_m` on
                 # along the face's normal; toward the planned pose instead, the press also
                 # drags the foot across the face by the landing's error (a centimetre at full
@@ -755,6 +734,10 @@ class InchwormJump:
                 face[:3, 3] = here[:3, 3]
                 self._press_goal = _offset(_onto_plane(here, face), -cfg.press_m)
                 self._enter(Phase.CONFIRM, obs, "contact")
+                return self._cmd(self._q)
+            if self._line:
+                if self._joint_step():
+                    self._abort(obs, "no touch-down at the target")
                 return self._cmd(self._q)
             if self._track(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
                 self._abort(obs, "no touch-down at the target")

@@ -104,7 +104,7 @@ class JumpConfig:
     surface_margin_m: float = 0.025  # a transfer's foot stays this far out of the steel
     turn_clearance_m: float = 0.12  # a foot turning to face the target does so this far off it
     feet_margin_m: float = 0.01  # a transfer's foot keeps this far from the other foot
-    search_iterations: int = 2000  # joint-space path search (RRT-connect) when no via clears
+    search_iterations: int = 4000  # joint-space path search (RRT-connect) when no via clears
     search_step_rad: float = 0.3
     search_resolution_rad: float = 0.05  # a leg is checked this densely
     lift_more_m: float = 0.08  # a transfer may first rise this much higher above its lift-off

@@ -19,6 +19,7 @@ targets and array modes and the servos' goals, whatever the host asked):
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -59,6 +60,13 @@ class SafetyMonitor:
             self.wheel_geom[m.geom(f"{prefix}{w}_wheel").id] = True
         root = m.body_rootid[self.twin.root_body]
         self._root_dof = int(m.jnt_dofadr[m.body_jntadr[root]])  # the free joint's linear part
+        # per tick the monitor looks at a handful of contacts and six targets: plain lists and
+        # floats (the same values) cost less than numpy's per-call overhead
+        self._robot, self._steel = self.robot_geom.tolist(), self.steel_geom.tolist()
+        self._wheel = self.wheel_geom.tolist()
+        tol = 1e-3  # under one servo tick (1.5 mRad): a goal at a limit, as the servo holds it
+        lo, hi = self.twin.joint_range[:, 0], self.twin.joint_range[:, 1]
+        self._target_lo, self._target_hi = (lo - tol).tolist(), (hi + tol).tolist()
 
     @property
     def total_violations(self) -> int:
@@ -68,6 +76,21 @@ class SafetyMonitor:
         self.violations[kind] += 1
         if self.violations[kind] == 1 or len(self.events) < 200:
             self.events.append(SafetyEvent(self.twin.time_s, kind, detail))
+
+    def contacts(self, geom1: list[int], geom2: list[int], efc_address: list[int]):
+        """(a wheel touches something that is not steel, a robot geom touches steel), judged
+        on the active contacts (`efc_address >= 0`) of the given geom pairs."""
+        wheel, steel, robot = self._wheel, self._steel, self._robot
+        off_steel = on_steel = False
+        for g1, g2, efc in zip(geom1, geom2, efc_address, strict=True):
+            if efc < 0:
+                continue
+            other = g2 if wheel[g1] else (g1 if wheel[g2] else -1)
+            if other >= 0 and not steel[other]:
+                off_steel = True
+            if (robot[g1] and steel[g2]) or (robot[g2] and steel[g1]):
+                on_steel = True
+        return off_steel, on_steel
 
     def check(self, command: Command) -> None:
         """One control tick: `command` as the low level applied it, then the physics."""
@@ -79,12 +102,13 @@ class SafetyMonitor:
             abs(s) > 1e-9 for s in command.wheel_speed_rad_s
         ):
             self._violate("wheels_moving_outside_mobile")
-        if command.joint_target_rad is not None:
-            q = np.asarray(command.joint_target_rad)
-            lo, hi = tw.joint_range[:, 0], tw.joint_range[:, 1]
-            tol = 1e-3  # under one servo tick (1.5 mRad): a goal at a limit, as the servo holds it
-            if np.any(q < lo - tol) or np.any(q > hi + tol):
-                self._violate("joint_target_out_of_limits", str(np.round(q, 3).tolist()))
+        target = command.joint_target_rad
+        if target is not None and any(
+            q < lo or q > hi
+            for q, lo, hi in zip(target, self._target_lo, self._target_hi, strict=True)
+        ):
+            q = np.asarray(target)
+            self._violate("joint_target_out_of_limits", str(np.round(q, 3).tolist()))
 
         d = tw.data
         resets = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
@@ -93,20 +117,21 @@ class SafetyMonitor:
             self._violate("physics_unstable")
             self.falls += 1
             self.events.append(SafetyEvent(tw.time_s, "fall", "physics became unstable"))
-        n, contact = d.ncon, d.contact
-        g1, g2 = contact.geom1[:n], contact.geom2[:n]
-        active = contact.efc_address[:n] >= 0
-        wheel_other = np.where(self.wheel_geom[g1], g2, np.where(self.wheel_geom[g2], g1, -1))
-        touching = active & (wheel_other >= 0)
-        if np.any(touching & ~self.steel_geom[np.maximum(wheel_other, 0)]):
+        n = d.ncon
+        off_steel = on_steel = False
+        if n:
+            contact = d.contact
+            off_steel, on_steel = self.contacts(
+                contact.geom1[:n].tolist(),
+                contact.geom2[:n].tolist(),
+                contact.efc_address[:n].tolist(),
+            )
+        if off_steel:
             self._violate("wheel_off_steel")
-        robot_steel = active & (
-            (self.robot_geom[g1] & self.steel_geom[g2])
-            | (self.robot_geom[g2] & self.steel_geom[g1])
-        )
-        attached = bool(np.any(robot_steel)) or any(np.isfinite(tw.magnets.gap_m))
+        attached = on_steel or any(math.isfinite(g) for g in tw.magnets.gap_m)
         dof = self._root_dof
-        speed = float(np.linalg.norm(d.qvel[dof : dof + 3]))
+        v = d.qvel[dof : dof + 3]
+        speed = math.sqrt(v.dot(v))  # np.linalg.norm's own sum, in one call
         if attached and speed < self.fall_speed_m_s:
             self._detached_since = None
             self._fallen = False

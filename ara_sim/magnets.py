@@ -79,6 +79,8 @@ class MagnetArrays:
         self.gap_m = [float("inf"), float("inf")]
         self.force_n = [0.0, 0.0]
         self._pull = [0.0, 0.0]  # the pull each array's level() applies this step
+        self._data = None  # the MjData whose arrays `_views` holds
+        self._data_views: tuple = ()
 
     def update(self, data: mujoco.MjData) -> None:
         """The whole law for the coming step, standing alone (`Twin.step` splits it around
@@ -88,11 +90,24 @@ class MagnetArrays:
             mujoco.mj_collision(self.model, data)
         self.level(data)
 
+    def _views(self, data: mujoco.MjData) -> tuple:
+        """The arrays of `data` this law reads and writes every step, looked up once per data
+        (an MjData's buffers never move; making a view costs more than the step's arithmetic)."""
+        if data is not self._data:
+            self._data = data
+            self._data_views = (
+                data.sensordata,
+                data.ctrl,
+                [data.xfrc_applied[b] for b in self.body_ids],
+                [data.xipos[b] for b in self.body_ids],
+                [data.xmat[b] for b in self.body_ids],
+            )
+        return self._data_views
+
     def set_pull(self, data: mujoco.MjData) -> bool:
         """The actuators' pull from the sensors of the step before; True if a hovering array
         is to be levelled (`level`, on the coming step's contacts)."""
-        sd = data.sensordata
-        ctrl = data.ctrl
+        sd, ctrl = self._views(data)[:2]
         law = self.law
         f0, g0, reach = law.holding_force_n, law.decay_m, law.reach_m
         level = [0.0, 0.0]  # hovering over steel: the pull to level (`_level`)
@@ -122,10 +137,18 @@ class MagnetArrays:
 
     def level(self, data: mujoco.MjData) -> None:
         """The levelling wrenches (`_level`) on the contacts in `data` now."""
+        xfrc = self._views(data)[2]
+        pull = self._pull
+        if pull[0] <= 0.0 and pull[1] <= 0.0:  # nothing to level: no wrench on either array
+            xfrc[0].fill(0.0)
+            xfrc[1].fill(0.0)
+            return
+        n = data.ncon
+        geoms = data.contact.geom[:n].tolist() if n else []
         for k in (0, 1):
-            self._level(data, k, self._pull[k])
+            self._level(data, k, pull[k], geoms)
 
-    def _level(self, data: mujoco.MjData, k: int, f: float) -> None:
+    def _level(self, data: mujoco.MjData, k: int, f: float, geoms: list | None = None) -> None:
         """Make the actuator's pull act as the array's: `f` along its normal, no moment.
 
         MuJoCo splits an adhesion actuator's force equally over the body's contacts, along each
@@ -133,28 +156,27 @@ class MagnetArrays:
         one side: the split puts 10-20 N m on a hovering foot, which no magnet array does.
         While an array hovers over steel, an external wrench on it cancels the difference
         between that split and a pull `f` straight along its normal through its centre
-        (f = 0: nothing is applied).
+        (f = 0: nothing is applied). `geoms`: the contacts' geom pairs, if already listed.
         """
-        body = self.body_ids[k]
-        xfrc = data.xfrc_applied[body]
-        xfrc[:] = 0.0
+        _, _, xfrcs, xiposes, xmats = self._views(data)
+        xfrc = xfrcs[k]
+        xfrc.fill(0.0)
         if f <= 0.0 or data.ncon == 0:
             return
-        con = data.contact
-        geoms = con.geom
+        if geoms is None:
+            geoms = data.contact.geom[: data.ncon].tolist()
         gid = self.geom_ids[k]
-        idx = np.flatnonzero((geoms[:, 0] == gid) | (geoms[:, 1] == gid))
-        if idx.size == 0:
-            return
         # A handful of contacts: plain floats beat numpy's per-call cost (this runs every step).
-        s = f / idx.size
-        cx, cy, cz = data.xipos[body].tolist()
+        idx = [i for i, (g1, g2) in enumerate(geoms) if g1 == gid or g2 == gid]
+        if not idx:
+            return
+        con = data.contact
+        s = f / len(idx)
+        cx, cy, cz = xiposes[k].tolist()
         fx = fy = fz = mx = my = mz = 0.0  # the split's force and moment about the centre
-        rows = zip(
-            geoms[idx, 0].tolist(), con.frame[idx, :3].tolist(), con.pos[idx].tolist(), strict=True
-        )
-        for g, (nx, ny, nz), (qx, qy, qz) in rows:
-            if g == gid:  # the normal points from geom 1 to geom 2: towards the steel
+        rows = zip(idx, con.frame[idx, :3].tolist(), con.pos[idx].tolist(), strict=True)
+        for i, (nx, ny, nz), (qx, qy, qz) in rows:
+            if geoms[i][0] == gid:  # the normal points from geom 1 to geom 2: towards the steel
                 px, py, pz = nx * s, ny * s, nz * s
             else:
                 px, py, pz = -nx * s, -ny * s, -nz * s
@@ -165,7 +187,7 @@ class MagnetArrays:
             mx += ay * pz - az * py
             my += az * px - ax * pz
             mz += ax * py - ay * px
-        rot = data.xmat[body]  # the array's normal is its body's z axis, pointing away
+        rot = xmats[k]  # the array's normal is its body's z axis, pointing away
         xfrc[0] = f * -rot[2] - fx
         xfrc[1] = f * -rot[5] - fy
         xfrc[2] = f * -rot[8] - fz

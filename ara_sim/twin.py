@@ -9,6 +9,7 @@ set-points go straight to the wheel servos. Everything is looked up by name.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import mujoco
@@ -39,15 +40,23 @@ class LowLevelConfig:
     )
 
     def lift_height(self, mode: MagnetMode) -> float:
-        return {
-            MagnetMode.TOUCHED: self.lift_touched_m,
-            MagnetMode.UNTOUCHED: self.lift_untouched_m,
-            MagnetMode.RELEASED: self.lift_released_m,
-        }[mode]
+        if mode is MagnetMode.UNTOUCHED:
+            return self.lift_untouched_m
+        if mode is MagnetMode.TOUCHED:
+            return self.lift_touched_m
+        if mode is MagnetMode.RELEASED:
+            return self.lift_released_m
+        raise KeyError(mode)
 
 
 def home_joint_positions() -> dict[str, float]:
     """Joint values of the model's `home` keyframe, by joint name (free joint excluded)."""
+    return dict(_home_joint_positions())
+
+
+@functools.cache
+def _home_joint_positions() -> dict[str, float]:
+    """(Compiled once per process: `models/ara.xml` does not change while it runs.)"""
     model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
     key = model.key("home")
     out = {}
@@ -156,16 +165,22 @@ class Twin:
         (the servos' own profile generators); the magnet law runs every physics step.
         """
         m, d = self.model, self.data
-        period = n * m.opt.timestep
-        max_dq = self.low_level.joint_speed_rad_s * period
-        max_dz = self.low_level.lift_speed_m_s * period
-        ctrl = d.ctrl[self.joint_act]
-        d.ctrl[self.joint_act] = ctrl + np.clip(self.joint_target - ctrl, -max_dq, max_dq)
         ll = self.low_level
+        period = n * m.opt.timestep
+        max_dq = ll.joint_speed_rad_s * period
+        max_dz = ll.lift_speed_m_s * period
+        # (np.minimum of np.maximum is np.clip's own arithmetic without its wrapper's cost)
+        minimum, maximum = np.minimum, np.maximum
+        ctrl = d.ctrl[self.joint_act]
+        d.ctrl[self.joint_act] = ctrl + minimum(maximum(self.joint_target - ctrl, -max_dq), max_dq)
+        eq_data = m.eq_data
+        lift_lo, lift_hi = self.lift_range
         for k in range(2):
-            z = m.eq_data[self.lift_eq[k], 0]
-            goal = ll.lift_height(self.modes[k])
-            if self.modes[k] is MagnetMode.UNTOUCHED:
+            eq = self.lift_eq[k]
+            z = float(eq_data[eq, 0])
+            mode = self.modes[k]
+            goal = ll.lift_height(mode)
+            if mode is MagnetMode.UNTOUCHED:
                 # the firmware's gap loop: trim the lift so the range sensor reads 1 mm
                 gap = self.measured_gap(k)
                 if 0.0 <= gap < 0.01 and abs(z - goal) < 0.003:
@@ -173,12 +188,12 @@ class Twin:
                     goal = z + min(max(trim, -max_dz), max_dz)
             if z != goal:
                 z_new = z + min(max(goal - z, -max_dz), max_dz)
-                m.eq_data[self.lift_eq[k], 0] = min(
-                    max(z_new, self.lift_range[0]), self.lift_range[1]
-                )
+                eq_data[eq, 0] = min(max(z_new, lift_lo), lift_hi)
         wheels = d.ctrl[self.wheel_act]
         max_dw = ll.wheel_accel_rad_s2 * period
-        d.ctrl[self.wheel_act] = wheels + np.clip(self.wheel_target - wheels, -max_dw, max_dw)
+        d.ctrl[self.wheel_act] = wheels + minimum(
+            maximum(self.wheel_target - wheels, -max_dw), max_dw
+        )
         # mj_step in its two halves: the magnet law between them, on the contacts of the step
         # it acts in (step 1 computes them; the law reads the sensors of the step before)
         set_pull, level = self.magnets.set_pull, self.magnets.level

@@ -10,6 +10,7 @@ Every tick the `SafetyMonitor` checks the invariants on the twin's ground truth.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import mujoco
@@ -112,12 +113,15 @@ class SimBackend:
             "acc": [adr(f"{f}_imu_accel") for f in FEET],
             "force": [adr(f"{f}_array_force") for f in FEET],
         }
-        # index arrays read in one go each tick (float64 to Python floats, the same values)
-        for key in ("jpos", "jvel"):
-            self._adr[key] = np.array(self._adr[key])
-        for key in ("enc", "wvel"):  # each foot's two wheels
-            per_foot = np.array(self._adr[key]).reshape(2, 2)
-            self._adr[f"{key}_of"] = per_foot
+        # every tick's sensor values in one gather (float64 to Python floats, the same values):
+        # the joints, then per foot its wheels' angles and speeds and its IMU
+        a = self._adr
+        gather = [*a["jpos"], *a["jvel"]]
+        for k in range(2):
+            q, g, c = a["quat"][k], a["gyro"][k], a["acc"][k]
+            gather += [a["enc"][2 * k], a["enc"][2 * k + 1], a["wvel"][2 * k], a["wvel"][2 * k + 1]]
+            gather += [*range(q, q + 4), *range(g, g + 3), *range(c, c + 3)]
+        self._gather = np.array(gather)
 
     def activate(self) -> None:
         if self.twin is None:
@@ -159,24 +163,29 @@ class SimBackend:
         tw = self.twin
         sd = tw.data.sensordata
         a = self._adr
+        v = sd[self._gather].tolist()
         feet = []
         for k in range(2):
             gap = tw.measured_gap(k)
-            if np.isfinite(gap):
+            if math.isfinite(gap):
                 gap += float(self._rng.normal(0.0, self.config.gap_noise_m))
             f = a["force"][k]
-            force = float(np.linalg.norm(sd[f + 1 : f + 4])) if sd[f] > 0 else 0.0
-            q, g, c = a["quat"][k], a["gyro"][k], a["acc"][k]
+            if sd[f] > 0:
+                xyz = sd[f + 1 : f + 4]
+                force = math.sqrt(xyz.dot(xyz))  # np.linalg.norm's own sum, in one call
+            else:
+                force = 0.0
+            b = 12 + 14 * k
             feet.append(
                 FootState(
                     magnet_mode=tw.modes[k],
                     gap_m=gap,
                     contact_force_n=force,
-                    wheel_angle_rad=tuple(sd[a["enc_of"][k]].tolist()),
-                    wheel_speed_rad_s=tuple(sd[a["wvel_of"][k]].tolist()),
-                    imu_quat_wxyz=tuple(sd[q : q + 4].tolist()),
-                    imu_gyro_rad_s=tuple(sd[g : g + 3].tolist()),
-                    imu_accel_m_s2=tuple(sd[c : c + 3].tolist()),
+                    wheel_angle_rad=(v[b], v[b + 1]),
+                    wheel_speed_rad_s=(v[b + 2], v[b + 3]),
+                    imu_quat_wxyz=(v[b + 4], v[b + 5], v[b + 6], v[b + 7]),
+                    imu_gyro_rad_s=(v[b + 8], v[b + 9], v[b + 10]),
+                    imu_accel_m_s2=(v[b + 11], v[b + 12], v[b + 13]),
                 )
             )
         depth = None
@@ -185,8 +194,8 @@ class SimBackend:
             self._next_frame_s += 1.0 / (self.config.camera_rate_hz or self.config.sensor.rate_hz)
         return Observation(
             time_s=tw.time_s,
-            joint_pos_rad=tuple(sd[a["jpos"]].tolist()),
-            joint_vel_rad_s=tuple(sd[a["jvel"]].tolist()),
+            joint_pos_rad=tuple(v[0:6]),
+            joint_vel_rad_s=tuple(v[6:12]),
             feet=(feet[0], feet[1]),
             depth=depth,
         )

@@ -91,7 +91,7 @@ class Observation:
 def _numbers(values) -> tuple[float, ...] | None:
     """`values` as a tuple of finite floats, or None if any is not one (or it is no sequence)."""
     try:
-        out = tuple(float(v) for v in values)
+        out = tuple(map(float, values))
     except (TypeError, ValueError):
         return None
     return out if all(map(math.isfinite, out)) else None

@@ -64,6 +64,16 @@ class SafetyGuard:
         self.config = config or GuardConfig()
         self.strict = strict
         self.violations: Counter = Counter()
+        self._limits_of: GuardConfig | None = None  # the config `_limits` was made from
+        self._limits: tuple[list[float], list[float]] = ([], [])
+
+    def _joint_limits(self) -> tuple[list[float], list[float]]:
+        """The joint ranges' lower and upper bounds as lists (made once per config)."""
+        if self._limits_of is not self.config:
+            self._limits_of = self.config
+            ranges = self.config.joint_range
+            self._limits = ([r[0] for r in ranges], [r[1] for r in ranges])
+        return self._limits
 
     @property
     def total(self) -> int:
@@ -110,12 +120,17 @@ class SafetyGuard:
             self._flag("off_steel")
             wheels = (0.0, 0.0, 0.0, 0.0)
         if target is not None:
-            lo = np.array([r[0] for r in cfg.joint_range])
-            hi = np.array([r[1] for r in cfg.joint_range])
-            q = np.asarray(target)
-            if np.any(q < lo) or np.any(q > hi):
+            lo, hi = self._joint_limits()
+            if any(q < a or q > b for q, a, b in zip(target, lo, hi, strict=True)):
                 self._flag("joint_limits")
-                target = tuple(np.clip(q, lo, hi))
+                target = tuple(np.clip(np.asarray(target), np.array(lo), np.array(hi)))
+        if (
+            wheels is cmd.wheel_speed_rad_s
+            and target is cmd.joint_target_rad
+            and modes[0] is cmd.magnet_modes[0]
+            and modes[1] is cmd.magnet_modes[1]
+        ):
+            return cmd  # safe as it is (a Command is immutable: the same command either way)
         return Command(
             wheel_speed_rad_s=wheels, joint_target_rad=target, magnet_modes=(modes[0], modes[1])
         )

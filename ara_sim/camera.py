@@ -27,6 +27,29 @@ from scenes.world import ROBOT_PREFIX, SceneSpec, compose, to_xml
 _OPTICAL_FROM_MJCAM = np.diag([1.0, -1.0, -1.0])
 
 
+def depth_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """A `mujoco.Renderer` for depth frames only, made without what depth never uses.
+
+    Depth rendering draws in segmentation mode, which casts no shadows: the context is made
+    without its shadow map (the model's 4096 x 4096 is a third of a renderer's start-up) and
+    the scene without shadows; the scene holds room for the model's own geoms and sites plus
+    a thousand (not MuJoCo's default 10,000: an allocation as long again). The depth image is
+    the same, bit for bit (tests/ara_sim/test_camera.py). The model is left as it was.
+    """
+    quality = model.vis.quality
+    shadow_size = quality.shadowsize
+    quality.shadowsize = 0
+    try:
+        renderer = mujoco.Renderer(
+            model, height, width, max_geom=1000 + 2 * (model.ngeom + model.nsite)
+        )
+    finally:
+        quality.shadowsize = shadow_size
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+    renderer.enable_depth_rendering()
+    return renderer
+
+
 def _homogeneous(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
     t = np.eye(4)
     t[:3, :3] = rot
@@ -45,8 +68,7 @@ class DepthCamera:
         self.base_body = twin.root_body
         m.vis.global_.offwidth = max(m.vis.global_.offwidth, self.sensor.width)
         m.vis.global_.offheight = max(m.vis.global_.offheight, self.sensor.height)
-        self.renderer = mujoco.Renderer(m, self.sensor.height, self.sensor.width)
-        self.renderer.enable_depth_rendering()
+        self.renderer = depth_renderer(m, self.sensor.height, self.sensor.width)
         self.rng = NoiseSource(np.random.default_rng([seed, 0x517]))
         self.extrinsics_error = np.eye(4)  # applied to the reported T_rb,c (a calibration fault)
         self._camera_to_base = self._design_camera_to_base()
@@ -146,8 +168,7 @@ def structure_cloud(
     cam.distance = height_m
     world_pts = []
     backproject = Backprojector(sensor.intrinsics, (sensor.height, sensor.width))
-    with mujoco.Renderer(model, sensor.height, sensor.width) as renderer:
-        renderer.enable_depth_rendering()
+    with depth_renderer(model, sensor.height, sensor.width) as renderer:
         for x in xs:
             for y in ys:
                 cam.lookat[:] = (x, y, top)

@@ -117,3 +117,36 @@ def test_structure_cloud_sees_the_bars_where_the_truth_has_them():
     spots = [p for p in lo + (hi - lo) * rng.random((3000, 2)) if inner.contains(Point(p))][:300]
     dist, _ = cKDTree(world_xy[high]).query(np.array(spots))
     assert np.mean(dist < 0.015) > 0.95
+
+
+def test_depth_renderer_draws_the_default_renderers_depth():
+    """The lean depth renderer (no shadow map, a smaller scene) against MuJoCo's default
+    `Renderer` on the same states: random-jump worlds, the arm in random poses, bit for bit."""
+    import mujoco
+
+    from ara_sim.camera import depth_renderer
+
+    rng = np.random.default_rng(7)
+    compared = 0
+    for seed in (1, 2, 3):
+        twin = Twin(build_scene("random-jump", seed))
+        m, d = twin.model, twin.data
+        shadow_size = m.vis.quality.shadowsize
+        cam = m.camera("ara/xtion").id
+        lean = depth_renderer(m, 480, 640)
+        assert m.vis.quality.shadowsize == shadow_size  # the model is left as it was
+        default = mujoco.Renderer(m, 480, 640)
+        default.enable_depth_rendering()
+        for _ in range(3):
+            d.qpos[twin.joint_qadr] = rng.uniform(*twin.joint_range.T)
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_camlight(m, d)
+            default.update_scene(d, camera=cam)
+            lean.update_scene(d, camera=cam)
+            expected, got = default.render(), lean.render()
+            assert (expected > 0).any()
+            assert np.array_equal(expected, got)
+            compared += 1
+        lean.close()
+        default.close()
+    assert compared == 9

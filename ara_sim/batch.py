@@ -227,11 +227,12 @@ def local_pool(
     A trial must not see what an earlier trial left in its process (OMPL seeds one process-wide
     generator at the first plan; caches; MuJoCo's warning counters), or its result would depend
     on which worker ran it. On Linux the workers are forked from a fork server that has
-    imported the scenarios (no GL context or thread yet), so a fresh process costs milliseconds.
+    imported the scenarios and done what every trial repeats unchanged (`ara_sim.fork_warmup`;
+    no GL context or thread yet), so a fresh process costs milliseconds.
     """
     if sys.platform.startswith("linux"):
         ctx = get_context("forkserver")
-        ctx.set_forkserver_preload(_scenario_modules())
+        ctx.set_forkserver_preload([*_scenario_modules(), "ara_sim.fork_warmup"])
     else:
         ctx = get_context("spawn")
     if initializer is None:

@@ -80,13 +80,34 @@ def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> tuple[float, float, fl
     return tuple(float(v) for v in q)
 
 
-def load_robot() -> mjcf.RootElement:
-    """The robot as an MJCF element tree, ready to attach (free joint and keyframe removed)."""
+def _parse_robot() -> mjcf.RootElement:
     robot = mjcf.from_path(str(MODEL_PATH))
     robot.find("joint", "root").remove()
     for key in robot.find_all("key"):
         key.remove()
     return robot
+
+
+_PARSED_AHEAD: list[mjcf.RootElement] = []  # at most one, never attached to anything yet
+
+
+def load_robot() -> mjcf.RootElement:
+    """The robot as an MJCF element tree, ready to attach (free joint and keyframe removed).
+
+    Each call returns a tree of its own (attaching one changes it): the one `parse_robot_ahead`
+    made, if it is still there, else a fresh parse of `models/ara.xml`, the same tree.
+    """
+    if _PARSED_AHEAD:
+        return _PARSED_AHEAD.pop()
+    return _parse_robot()
+
+
+def parse_robot_ahead() -> None:
+    """Parse the robot now for the next `load_robot()`: a process that forks workers (the
+    batch's fork server) does it once, and every worker's first world starts from its own copy
+    of that tree instead of parsing the file again (a fifth of a twin's construction)."""
+    if not _PARSED_AHEAD:
+        _PARSED_AHEAD.append(_parse_robot())
 
 
 def compose(

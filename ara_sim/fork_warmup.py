@@ -1,0 +1,13 @@
+"""Imported by the batch's fork server before it forks any trial's process (`ara_sim.batch`).
+
+Work every trial repeats and none changes is done here once, so each forked worker starts
+with it: the robot's MJCF tree parsed (`scenes.world.parse_robot_ahead`; a worker's first
+world takes it, any later one parses its own) and the home keyframe read. Nothing here opens a
+GL context or starts a thread: the server must fork cleanly.
+"""
+
+from ara_sim.twin import home_joint_positions
+from scenes.world import parse_robot_ahead
+
+parse_robot_ahead()
+home_joint_positions()

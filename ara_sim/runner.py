@@ -35,12 +35,12 @@ def run_loop(backend: Backend, controller, max_time_s: float, recorder=None) -> 
             timed_out = True
             break
         command = controller.update(obs)
-        backend.write(command)
-        ticks += 1
-        if recorder is not None:
+        if recorder is not None:  # before the write steps the twin: the state `obs` was read at
             recorder.log_tick(obs, command)
             if obs.depth is not None:
                 recorder.log_frame(obs.depth)
+        backend.write(command)
+        ticks += 1
         if want_depth is not None:
             want_depth(getattr(controller, "wants_depth", True))
         obs = backend.read()

@@ -323,3 +323,45 @@ def test_two_recordings_of_the_same_run_have_their_own_ids(tmp_path):
         rec.close()
         ids.append(RrdReader(tmp_path / f"{k}.rrd").recordings()[0].recording_id)
     assert ids[0] != ids[1]
+
+
+def test_each_tick_is_stamped_with_the_time_its_values_were_read(tmp_path):
+    """The joint series at sim time t holds the joint angle read at t (the recorder logs a tick
+    before the write steps the twin, not one control period late)."""
+    from ara_sim.runner import run_loop
+
+    class Swing:
+        done = False
+        wants_depth = False
+
+        def __init__(self):
+            self.seen: dict[float, float] = {}
+
+        def update(self, obs):
+            self.seen[round(obs.time_s, 9)] = obs.joint_pos_rad[0]
+            self.done = obs.time_s >= 0.3
+            return Command(joint_target_rad=(0.4, 0.0, 0.0, 0.0, 0.0, 0.0))
+
+    backend = make_backend("sim", build_scene("k", 0), SimConfig(seed=0, camera=False))
+    backend.activate()
+    swing = Swing()
+    rec = Recorder(tmp_path / "t.rrd", backend.twin, "swing", 0)
+    run_loop(backend, swing, 1.0, recorder=rec)
+    backend.deactivate()
+    backend.close()
+    rec.close()
+    reader = RrdReader(tmp_path / "t.rrd")
+    logged = {}
+    for chunk in reader.stream(store=reader.recordings()[0]):
+        if str(chunk.entity_path).lstrip("/") != "plots/joints/joint1_rad":
+            continue
+        batch = chunk.to_record_batch()
+        times = batch.column("sim_time").to_pylist()
+        values = batch.column(next(n for n in batch.schema.names if "Scalars" in n)).to_pylist()
+        for t, v in zip(times, values, strict=True):
+            seconds = t.total_seconds() if hasattr(t, "total_seconds") else t * 1e-9
+            logged[round(seconds, 9)] = np.ravel(v)[0]
+    assert len(logged) == len(swing.seen) > 10
+    assert max(swing.seen.values()) > 0.01  # the joint moved: a late stamp would show
+    for t, q in swing.seen.items():
+        assert logged[t] == pytest.approx(q, abs=1e-12)

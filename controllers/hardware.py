@@ -89,7 +89,10 @@ class Observation:
 
 
 def _numbers(values) -> tuple[float, ...] | None:
-    """`values` as a tuple of finite floats, or None if any is not one (or it is no sequence)."""
+    """`values` as a tuple of finite floats, or None if any is not one (or it is no sequence;
+    a string of digits such as "1234" is text, not four numbers)."""
+    if isinstance(values, (str, bytes, bytearray)):
+        return None
     try:
         out = tuple(map(float, values))
     except (TypeError, ValueError):

@@ -15,6 +15,8 @@ from controllers.hardware import Command, CommandError, MagnetMode
         {"wheel_speed_rad_s": (1, 2, 3)},
         {"wheel_speed_rad_s": ("fast", 0, 0, 0)},
         {"wheel_speed_rad_s": None},
+        {"wheel_speed_rad_s": "1234"},  # text, not four speeds
+        {"joint_target_rad": b"123456"},
         {"joint_target_rad": (0.0,) * 5},
         {"joint_target_rad": (0.0,) * 5 + (-math.inf,)},
         {"joint_target_rad": [0.0, 0.0, 0.0, 0.0, 0.0, [1.0]]},

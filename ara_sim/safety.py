@@ -7,6 +7,8 @@ bug cannot hide from it. The first three are judged on the command as the low le
 targets and array modes and the servos' goals, whatever the host asked):
 
 - `both_released`: both magnet arrays released at once (the robot must never let go of both);
+- `released_unsupported`: one array released while the other is not touched (the released
+  foot hangs on an array in its hover mode, or on none);
 - `wheels_moving_outside_mobile`: a wheel speed commanded while an array is not untouched;
 - `joint_target_out_of_limits`: a commanded joint target outside the joint's range;
 - `wheel_off_steel`: a wheel touching anything that is not steel;
@@ -98,6 +100,10 @@ class SafetyMonitor:
         modes = command.magnet_modes
         if all(m is MagnetMode.RELEASED for m in modes):
             self._violate("both_released")
+        elif any(m is MagnetMode.RELEASED for m in modes) and not any(
+            m is MagnetMode.TOUCHED for m in modes
+        ):
+            self._violate("released_unsupported")
         if any(m is not MagnetMode.UNTOUCHED for m in modes) and any(
             abs(s) > 1e-9 for s in command.wheel_speed_rad_s
         ):

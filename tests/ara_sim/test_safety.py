@@ -86,6 +86,11 @@ def test_command_invariants_are_flagged():
     assert mon.violations["wheels_moving_outside_mobile"] == 1
     mon.check(Command(magnet_modes=(R, R)))
     assert mon.violations["both_released"] == 1
+    mon.check(Command(magnet_modes=(T, R)))  # a handover: the other array touched
+    assert mon.violations["released_unsupported"] == 0
+    for modes in ((R, U), (U, R)):  # a released foot hanging on an array in hover mode
+        mon.check(Command(magnet_modes=modes))
+    assert mon.violations["released_unsupported"] == 2 and mon.violations["both_released"] == 1
 
 
 def test_a_robot_on_its_wheels_is_attached_and_a_dropped_one_falls():

@@ -12,14 +12,9 @@ import shapely
 from ara_sim import ConfigError
 from ara_sim.camera import structure_cloud
 from ara_sim.scenarios import RunOptions, all_scenarios
-from ara_sim.scenarios.bridge_span import (
-    SPACING_M,
-    STANDOFF_M,
-    _part_view,
-    onto_seen,
-    plan_part,
-    run_bridge_span,
-)
+from ara_sim.scenarios.bridge_parts import SPACING_M, STANDOFF_M, plan_part
+from ara_sim.scenarios.bridge_span import _part_view, run_bridge_span
+from ara_sim.scenarios.bridge_splice import onto_seen
 from perception.boundary import to_plane_2d
 from planners.inspection import Drive
 from planners.jump import JumpPlan, Step

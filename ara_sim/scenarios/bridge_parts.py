@@ -29,6 +29,7 @@ from planners.inspection import SPACING_M, Drive, Pivot
 from planners.rrt import RRTParams, plan_member
 
 STANDOFF_M = 0.8  # the front foot's centre this far short of the splice: the camera sees it
+MEMBER_MAX_M = 0.4  # a cut across a member no longer than this is the member's width
 
 
 def plan_part(points: np.ndarray, seed: int, start_xy, last: bool) -> dict:
@@ -187,4 +188,50 @@ def _panel_point(steel, behind: np.ndarray, y: float, reach_m: float = 0.6, step
                     hi += step_m
                 return np.array([(lo + hi) / 2, y]), side
         x -= step_m
+    return None
+
+
+def reseat_pivot(
+    steel, feet_ok, front: np.ndarray, rear: np.ndarray, always: bool = False
+) -> Pivot | None:
+    """A pivot that sets a foot standing off the steel back onto its member, or None.
+
+    `front`, `rear`: the feet's poses (x, y, yaw) in the map frame; `feet_ok(front, rear)` the
+    route's footprint check (`map_structure`). A jump's steps are open loop: each landing is
+    1-3 cm and a few degrees off, and after six of them a foot stood 8 cm off a chord's middle,
+    its footprint over the edge, so that every drive's edge guard stopped at once (seed 2).
+    The front foot if its footprint is off the steel, else the rear one, swings about the
+    other onto the middle of the member across the robot's axis at it (the executor aims the
+    landing onto that line from where the base foot really is; a base that does not adhere,
+    or a landing that is not confirmed, ends the pivot before anything else is released);
+    None if both stand on the steel (unless `always`: then the rear foot is set down again
+    all the same, in line with the front one where it stands on a junction) or no member lies
+    within 0.15 m of the foot across the axis.
+
+    `always` is for the first look after a jump: the jump ends with the arm bent (joints 3
+    and 4 at +-0.6 rad, the feet closer than the mobile spacing), and a drive straight away
+    straightened it with both feet held down: the feet rose 3-4 mm off their wheels, which
+    then spun in the air at the commanded speed while the robot stood still and odometry ran
+    ahead by metres (seeds 0, 1 and 4: a drive stopped by the guard, or a pivot made where
+    the robot was not). A pivot lifts the rear foot and sets it down in the mobile pose.
+    """
+    if feet_ok(front, rear) and not always:
+        return None
+    off, base = ("front", "rear") if not feet_ok(front, front) else ("rear", "front")
+    feet = {"front": np.asarray(front[:2], float), "rear": np.asarray(rear[:2], float)}
+    axis = feet["front"] - feet["rear"]
+    axis = axis / np.linalg.norm(axis)
+    across = np.array([-axis[1], axis[0]])
+    p = feet[off]
+    cut = steel.intersection(shapely.LineString([p - 0.5 * across, p + 0.5 * across]))
+    pieces = [g for g in getattr(cut, "geoms", [cut]) if g.length > 0]
+    piece = min(pieces, key=lambda g: g.distance(shapely.Point(*p)), default=None)
+    if piece is not None and piece.length <= MEMBER_MAX_M:
+        ends = np.asarray(piece.coords)
+        middle = (ends[0] + ends[-1]) / 2
+        if abs(float((middle - p) @ across)) <= 0.15:
+            return Pivot(base, 0.0, feet[base].copy(), middle, axis)
+    if always and feet_ok(feet[base].tolist() + [0.0], feet[base].tolist() + [0.0]):
+        # on a junction (no member's width across the axis): in line with the other foot
+        return Pivot(base, 0.0, feet[base].copy(), feet[base].copy(), axis)
     return None

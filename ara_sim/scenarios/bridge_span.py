@@ -10,10 +10,13 @@ then plans the part (`ara_sim.scenarios.bridge_parts`: as in inspect, a covering
 where it stands, which on every part but the last ends lined up facing the splice), drives it
 (`controllers.inspection.InspectionRun`), and at the line-up jumps the splice
 (`ara_sim.scenarios.bridge_splice.SpliceJump`) or refuses before any magnet changes. On the
-next part the robot is mapped again where it stands, and its route starts at the node nearest
-the front foot (the rear one stands at the part's very edge). Travel is up the step (part 0 to
-the higher part 1): that is the span the scene builds and the robot starts on. A drive the
-edge guard stops within `BLOCKED_TOLERANCE_M` of its goal counts as arrived.
+next part the robot is mapped again where it stands; straight after the jump the rear foot is
+lifted and set down again in the mobile pose, and a foot the jump left off its member is set
+back onto the member's middle (`bridge_parts.reseat_pivot`, at most `MAX_RESEATS` pivots, the
+part mapped again after each); its route starts at the node nearest the front foot (the rear
+one stands at the part's very edge). Travel is up the step (part 0 to the higher part 1):
+that is the span the scene builds and the robot starts on. A drive the edge guard stops
+within `BLOCKED_TOLERANCE_M` of its goal counts as arrived.
 
 Coverage is tracked on the truth over the whole run, as in inspect (per bar at its own height;
 driven over only on the steel the feet stand on). Success: every part's route completed and
@@ -21,11 +24,13 @@ every jump landed (both feet on the next part's steel, ground truth), coverage >
 fall, no safety violation, no guard intervention, no MuJoCo warning. A failed step ends the run
 in the state the failing layer leaves (a safe hold or a refused jump): the robot never goes on.
 
-Where it still stops (issue 5's notes), always in a safe hold or before any magnet changes:
-a pivot that cannot land back (the pivot executor holds both feet); the edge guard stopping a
-drive more than `BLOCKED_TOLERANCE_M` short; a splice whose rear foot has no room beside the
-front one on the next part's 26 cm transverse member (the walk gait's 3 cm landing margin
-needs 27 cm; a frame that sees the member wider lets the planner place it) is refused.
+Where it still stops (seeds 0-5 of the default span: 0, 2 and 4 succeed; 1 completes both
+parts with coverage 1.0 but the guard clipped one joint target), always with no fall: seed 3's
+jump aborts when the front foot lifts off the rear one gathered beside it on the base (the
+planner's step: the arm then leaves the base foot sideways, over the array's 9 cm width, and
+the base peels; the seen base is too narrow in the frame for a turned foot); seed 5 stops on
+part 0 when a foot's turn in place after a pivot stalls and odometry, counting the wheels'
+turns, puts the robot where it is not (the drive after it is stopped by the edge guard).
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ import numpy as np
 from ara_sim.backends import make_backend
 from ara_sim.camera import structure_cloud
 from ara_sim.scenarios import RunOptions, outcome_header, register, session
-from ara_sim.scenarios.bridge_parts import STANDOFF_M, plan_part
+from ara_sim.scenarios.bridge_parts import STANDOFF_M, plan_part, reseat_pivot
 from ara_sim.scenarios.bridge_splice import SpliceJump
 from ara_sim.scenarios.inspect import CAMERA_HZ, CoverageTracker, _record_plan
 from ara_sim.scenarios.jumps import LINE_SEARCH_ITERATIONS, extrinsics_error, fault_config
@@ -48,6 +53,7 @@ from controllers.kinematics import Foot
 from controllers.safety import Guarded, SafetyGuard
 from controllers.steer import RobotPose
 from perception.errors import AraError
+from planners.inspection import InspectionPlan
 from scenes.bridge import BridgeParams, build_bridge
 
 MAX_TIME_S = 2400.0
@@ -56,6 +62,7 @@ SETTLE_S = 1.0  # still in mobile mode before the jump mission looks
 # part's start corner right after a jump, the guard stopped the rear foot 7 cm short of the
 # corner's centre (the estimate's few centimetres of error near the steel's end)
 BLOCKED_TOLERANCE_M = 0.08
+MAX_RESEATS = 2  # feet set back onto their members on arriving on a part (the front, the rear)
 HOLD = Command(magnet_modes=(MagnetMode.UNTOUCHED, MagnetMode.UNTOUCHED))
 
 
@@ -81,6 +88,8 @@ class SpanRun:
         self.plans: list[dict] = []  # one per part planned: the planning and its map points
         self.runs: list = []  # the InspectionRun of each part
         self.missions: list[SpliceJump] = []
+        self.reseat_runs: list = []  # a foot set back onto its member after a jump, per part
+        self._reseated: list[int] = []  # the part of each re-seat
         self.parts_completed = 0
         self.failed = False
         self.reason = ""
@@ -123,6 +132,8 @@ class SpanRun:
             return self._map(obs)
         if self.stage == "inspect":
             return self._inspect(obs)
+        if self.stage == "reseat":
+            return self._reseat(obs)
         if self.stage == "settle":
             if obs.time_s - self._since >= SETTLE_S:
                 # the map's steel end, 1 cm nearer for the line-up's pose error
@@ -150,6 +161,32 @@ class SpanRun:
         except AraError as exc:
             self._fail(obs, f"part {self.part}: {exc}")
             return self._hold
+        if self.part > 0 and self._reseated.count(self.part) < MAX_RESEATS:
+            front = pose.foot(Foot.FRONT)
+            first = self.part not in self._reseated  # straight after the jump
+            pivot = reseat_pivot(
+                planning["steel"], planning["feet_ok"], front, pose.rear, always=first
+            )
+            if pivot is not None:
+                # the arm back in the mobile pose, a foot the jump set off the member back
+                # onto it (`reseat_pivot`), then map again from there
+                self._reseated.append(self.part)
+                self.reseat_runs.append(
+                    InspectionRun(
+                        InspectionPlan((), (pivot,), 0.0),
+                        planning["feet_ok"],
+                        self.dt,
+                        guard=self.guard,
+                    )
+                )
+                self.stage = "reseat"
+                self.events.append(
+                    (
+                        obs.time_s,
+                        f"part {self.part}: re-seat about the {pivot.base} foot",
+                    )
+                )
+                return self._hold
         self.plans.append({**planning, "points": points})
         run = InspectionRun(
             planning["plan"],
@@ -163,6 +200,18 @@ class SpanRun:
         self.stage = "inspect"
         self.events.append((obs.time_s, f"part {self.part}: mapped and planned"))
         return self._hold
+
+    def _reseat(self, obs: Observation) -> Command:
+        run = self.reseat_runs[-1]
+        cmd = run.update(obs)
+        if not run.done:
+            return cmd
+        self._hold = run._hold or HOLD
+        if run.failed:
+            self._fail(obs, f"part {self.part}: re-seat failed: {run.reason}")
+        else:
+            self.stage = "map"
+        return cmd
 
     def _inspect(self, obs: Observation) -> Command:
         run = self.runs[-1]
@@ -302,7 +351,7 @@ def run_bridge_span(options: RunOptions, params: BridgeParams | None = None) -> 
         "legs": sum(len(p["plan"].legs) for p in run.plans),
         "pivots_planned": sum(p["plan"].pivots for p in run.plans),
         "pivots_done": sum(r.pivots_done for r in run.runs),
-        "reseats": sum(r.reseats for r in run.runs),
+        "reseats": sum(r.reseats for r in run.runs) + len(run.reseat_runs),
         "driven_m": float(sum(r.driven_m for r in run.runs)),
         "jump_outcomes": [m.outcome for m in run.missions],
         "jump_steps": [len(m.plan.steps) if m.plan else 0 for m in run.missions],

@@ -15,7 +15,9 @@ that runs out of view to continue as wide as it was, a splice's transverse membe
 gets steps along the member the front foot landed on instead (`onto_seen`): front ahead, rear
 in line behind it, front to the mobile spacing, each inside the seen target and IK-checked; a
 rear foot landing beside the front one on the target keeps 4.5 cm between the housings, not
-1.5.
+1.5, and where a foot along the heading has no room beside the front (a 26 cm transverse
+member, a notch where a diagonal leaves the corner) it lands turned a quarter across the
+member (`_beside`).
 """
 
 from __future__ import annotations
@@ -35,6 +37,10 @@ from planners.surfaces import FOOT_LENGTH_M, FOOT_WIDTH_M, choose_target, foot_p
 
 SPACING_M = 0.5
 BESIDE_M = 0.235  # a rear foot beside the front one on the target: centres this far apart
+BESIDE_DY_M = (BESIDE_M, (BESIDE_M + FOOT_WIDTH_M) / 2 + 0.01)  # across, tried in turn
+# a turned rear foot beside the front one: centres this far apart across (housings 4.5-11 cm apart)
+BESIDE_TURNED_DY_M = (0.25, 0.28, 0.31)
+BESIDE_ALONG_M = (0.05, -0.05, 0.1, -0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4)  # ahead of the front
 
 
 def _base_on_path(surfaces, ahead_m: tuple[float, float] = (0.1, 0.9), tol_m: float = 0.02):
@@ -96,9 +102,9 @@ class SpliceJump(JumpMission):
         return base, self._target
 
     def _closer_look(self, target, plan: JumpPlan, camera_x: float) -> float:
-        """Never: the base's end (`base_end_m`) is where the structure map put it from where
-        the robot stands, and a drive toward the splice would move it (the member's far
-        part, from the mapping front end, is known to continue)."""
+        """Never: `base_end_m` is the steel's end as the structure map puts it from where the
+        robot stands at the line-up; planned again after a drive toward the splice, the base
+        would be cut that much too far."""
         return 0.0
 
     def _plan(self, obs: Observation) -> None:
@@ -178,20 +184,70 @@ def _along(seen, gathered, x0: float, y: float, reach, cfg: StepConfig) -> list[
 
 
 def _beside(seen, cfg: StepConfig, front: np.ndarray, y: float, reach):
-    """Rear landings beside `front` on the seen target, `BESIDE_M` (or a little less) across:
-    at the front's x, or else centred along x on the piece there, inside what was seen (a
-    splice's transverse member is 26 cm wide, a foot with the walk gait's landing margin needs
-    27; centred, the 21 cm foot has 2.5 cm either side whatever the seen edges' error)."""
+    """Rear landings beside `front` on the seen target, inside what was seen, clear of the
+    front and in reach, in this order: `BESIDE_M` (or a little less) across at the front's x
+    with the planner's landing margin; turned a quarter to face the front foot, centred along
+    x on the piece there, with that margin; `BESIDE_M` across a little ahead or behind the
+    front's x with it; else centred along x on the piece there with no margin.
+
+    A splice's transverse member is 26 cm wide: a foot along the robot's heading (21 cm) with
+    the walk gait's 3 cm landing margin needs 27, centred it has 2.5 cm either side whatever
+    the seen edges' error, and the arm then leaves it sideways, over the array's 9 cm width
+    (seed 0: the base foot peeled when the front lifted). Turned to face the front foot, its
+    19 cm width lies across the member (3.5 cm either side) and the arm leaves it along its
+    length, as in the mobile configuration. Where the line-up is at a corner a diagonal
+    leaves, the member beside the front is cut by the notch between it and the diagonal
+    (seeds 3 and 4 were refused): turned, the foot stands on the member clear of the notch.
+    """
     x = float(front[0, 3])
+    offsets = [(side, dy) for side in (1.0, -1.0) for dy in BESIDE_DY_M]
+
+    def ok(r1) -> bool:
+        return r1 is not None and _clear(r1, front) and reach("rear", front, r1)
+
+    for side, dy in offsets:
+        r1 = _Line(seen, cfg, y + side * dy).pose(x)
+        if ok(r1):
+            yield r1
     for side in (1.0, -1.0):
-        for dy in (BESIDE_M, (BESIDE_M + FOOT_WIDTH_M) / 2 + 0.01):
+        for dy in BESIDE_TURNED_DY_M:
             yb = y + side * dy
-            r1 = _Line(seen, cfg, yb).pose(x)
-            if r1 is None:
-                mid = _nearest_middle(seen, 0, yb, x)
-                r1 = None if mid is None else _Line(seen, cfg, yb, margin_m=0.0).pose(mid[0])
-            if r1 is not None and _clear(r1, front) and reach("rear", front, r1):
+            for r1 in _turned(seen, cfg, x, yb):
+                if ok(r1):
+                    yield r1
+    for ahead in BESIDE_ALONG_M:
+        for side, dy in offsets:
+            r1 = _Line(seen, cfg, y + side * dy).pose(x + ahead)
+            if ok(r1):
                 yield r1
+    for side, dy in offsets:
+        yb = y + side * dy
+        mid = _nearest_middle(seen, 0, yb, x)
+        r1 = None if mid is None else _Line(seen, cfg, yb, margin_m=0.0).pose(mid[0])
+        if ok(r1):
+            yield r1
+
+
+def _turned(seen, cfg: StepConfig, x_near: float, y: float):
+    """Feet at `y` on the seen target turned a quarter (x axis along -y, then +y: the IK
+    reaches the first from a foot on the line beside it, not always the second), centred
+    along x on the piece nearest `x_near` under the whole foot (the member's width, not the
+    junction beside it), each if it fits there with the landing margin."""
+    runs = []
+    for dy in (-0.08, 0.0, 0.08):
+        mid = _nearest_middle(seen, 0, y + dy, x_near)
+        if mid is None:
+            return
+        runs.append((mid[0] - mid[1] / 2, mid[0] + mid[1] / 2))
+    lo, hi = max(r[0] for r in runs), min(r[1] for r in runs)
+    if hi <= lo:
+        return
+    s, n, x = seen, seen.normal, (lo + hi) / 2
+    z = s.origin[2] - (n[0] * (x - s.origin[0]) + n[1] * (y - s.origin[1])) / n[2]
+    for facing in (-1.0, 1.0):
+        p = foot_pose(np.array([x, y, z]), np.array([0.0, facing, 0.0]), n)
+        if s.foot_fits(p, cfg.landing_margin_m):
+            yield p
 
 
 def _runs_inside(seen, axis: int, at: float, near: float, half_m: float, step_m: float):
@@ -232,9 +288,22 @@ def _middles_across(seen, xs, y_near: float, half_m: float = 0.4) -> list[float]
     return [m for _, m in sorted(found)]
 
 
-def _clear(a: np.ndarray, b: np.ndarray) -> bool:
-    d = np.abs(a[:3, 3] - b[:3, 3])
-    return d[0] >= FOOT_LENGTH_M + 0.01 or d[1] >= FOOT_WIDTH_M + 0.01
+def _clear(a: np.ndarray, b: np.ndarray, gap_m: float = 0.01) -> bool:
+    """Two feet at least `gap_m` apart: in x or in y for feet along the same heading, else the
+    distance between their footprints (seen from above)."""
+    if abs(float(a[0, 0] * b[1, 0] - a[1, 0] * b[0, 0])) < 1e-6 and float(a[0, 0] * b[0, 0]) > 0:
+        d = np.abs(a[:3, 3] - b[:3, 3])
+        return d[0] >= FOOT_LENGTH_M + gap_m or d[1] >= FOOT_WIDTH_M + gap_m
+    return _footprint(a).distance(_footprint(b)) >= gap_m
+
+
+def _footprint(pose: np.ndarray) -> shapely.Polygon:
+    c, ex, ey = pose[:2, 3], pose[:2, 0], pose[:2, 1]
+    hl, hw = FOOT_LENGTH_M / 2, FOOT_WIDTH_M / 2
+    return shapely.Polygon([c + sx * hl * ex + sy * hw * ey for sx, sy in _CORNERS])
+
+
+_CORNERS = ((1, 1), (-1, 1), (-1, -1), (1, -1))
 
 
 class _Line:

@@ -5,6 +5,8 @@ software's guard. The planning tests check the line-up against the true chord an
 the jump-step test checks every landing against an exact polygon of the narrow member.
 """
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import shapely
@@ -12,11 +14,15 @@ import shapely
 from ara_sim import ConfigError
 from ara_sim.camera import structure_cloud
 from ara_sim.scenarios import RunOptions, all_scenarios
-from ara_sim.scenarios.bridge_parts import SPACING_M, STANDOFF_M, plan_part
+from ara_sim.scenarios.bridge_parts import SPACING_M, STANDOFF_M, plan_part, reseat_pivot
 from ara_sim.scenarios.bridge_span import _part_view, run_bridge_span
 from ara_sim.scenarios.bridge_splice import onto_seen
+from ara_sim.scenarios.inspect import WHEEL_AND_ARRAY
+from controllers.arm_ik import ArmIK
+from controllers.reach import IKReach
 from perception.boundary import to_plane_2d
-from planners.inspection import Drive
+from planners.free_space import FreeSpace
+from planners.inspection import Drive, aim_landing
 from planners.jump import JumpPlan, Step
 from planners.surfaces import FOOT_LENGTH_M, FOOT_WIDTH_M, Surface, foot_pose
 from scenes.bridge import BridgeParams, build_bridge
@@ -77,10 +83,18 @@ def _strip_surface(z: float) -> tuple[Surface, shapely.Polygon]:
     return Surface(normal, origin, shapely.Polygon(xy), 1000), steel
 
 
-def _on(steel: shapely.Polygon, pose: np.ndarray) -> bool:
-    c = pose[:3, 3]
+def _footprint(pose: np.ndarray) -> shapely.Polygon:
+    """The foot's housing seen from above, along its own axes (a turned foot included)."""
+    c, ex, ey = pose[:2, 3], pose[:2, 0], pose[:2, 1]
     hl, hw = FOOT_LENGTH_M / 2, FOOT_WIDTH_M / 2
-    return steel.contains(shapely.box(c[0] - hl, c[1] - hw, c[0] + hl, c[1] + hw))
+    return shapely.Polygon([c + a * hl * ex + b * hw * ey for a, b in _CORNERS])
+
+
+_CORNERS = ((1, 1), (-1, 1), (-1, -1), (1, -1))
+
+
+def _on(steel: shapely.Polygon, pose: np.ndarray) -> bool:
+    return steel.contains(_footprint(pose))
 
 
 def _pose(x: float, y: float, z: float) -> np.ndarray:
@@ -111,21 +125,72 @@ def test_steps_beyond_the_seen_member_become_steps_along_it():
         return float(np.linalg.norm(base[:2, 3] - pose[:2, 3])) <= 0.55
 
     out = onto_seen(plan, seen, reach)
+    _check_steps(out, steel, reach)
+
+
+def _check_steps(out, steel: shapely.Polygon, reach) -> None:
+    """Every landing on the target wholly on the true `steel`, 2 cm clear of the other foot's
+    housing and in reach; both feet end on it in line at the mobile spacing."""
     assert isinstance(out, JumpPlan)
     feet = {"front": _pose(0.64, 0.0, 0.0), "rear": _pose(0.14, 0.0, 0.0)}
     for step in out.steps:
+        other = feet["rear" if step.swing == "front" else "front"]
         if step.surface == 1:
             assert _on(steel, step.target)
-        other = feet["rear" if step.swing == "front" else "front"]
-        d = np.abs(step.target[:2, 3] - other[:2, 3])
-        if step.surface == 1:
-            assert d[0] >= FOOT_LENGTH_M + 0.02 or d[1] >= FOOT_WIDTH_M + 0.02
+            assert _footprint(step.target).distance(_footprint(other)) >= 0.02
         assert reach(step.swing, other, step.target)
         feet[step.swing] = step.target
-    f, r = feet["front"][:3, 3], feet["rear"][:3, 3]
-    assert f[0] - r[0] == pytest.approx(SPACING_M, abs=1e-6)
-    assert f[1] == pytest.approx(r[1], abs=1e-6)
+    f, r = feet["front"], feet["rear"]
+    assert f[0, 3] - r[0, 3] == pytest.approx(SPACING_M, abs=1e-6)
+    assert f[1, 3] == pytest.approx(r[1, 3], abs=1e-6)
+    assert np.allclose(f[:3, :3], r[:3, :3]) and f[0, 0] == pytest.approx(1.0)
     assert out.steps[-1].surface == 1 and all(s.surface == 1 for s in out.steps[1:])
+
+
+def _corner_surface(z: float) -> tuple[Surface, shapely.Polygon]:
+    """A seen target at a truss corner a diagonal leaves: a 0.3 m chord along x (y in
+    [-0.15, 0.15], x from 0.8 to 2.0), a 0.26 m transverse member across its near end (y down
+    to -0.55) and a 0.26 m diagonal from the corner down and ahead at 36 deg, leaving a notch
+    between it and the transverse member where a foot beside the front one does not fit."""
+    u = np.array([np.cos(np.radians(-36.0)), np.sin(np.radians(-36.0))])
+    n = np.array([-u[1], u[0]])
+    c0 = np.array([0.93, 0.0])
+    diagonal = shapely.Polygon(
+        [c0 + 0.13 * n, c0 + 1.2 * u + 0.13 * n, c0 + 1.2 * u - 0.13 * n, c0 - 0.13 * n]
+    )
+    steel = shapely.union_all(
+        [shapely.box(0.8, -0.15, 2.0, 0.15), shapely.box(0.8, -0.55, 1.06, 0.15), diagonal]
+    )
+    normal = np.array([0.0, 0.0, 1.0])
+    origin = np.array([1.0, 0.0, z])
+    ring = np.asarray(steel.exterior.coords)
+    xy = to_plane_2d(np.c_[ring, np.full(len(ring), z)], origin, normal)
+    return Surface(normal, origin, shapely.Polygon(xy), 1000), steel
+
+
+def test_a_rear_foot_beside_the_front_at_a_diagonal_corner_lands_on_the_steel():
+    """At a corner a diagonal leaves, with the chord's outer side off the steel, the rear foot
+    beside the front one has only the 26 cm transverse member and the junction past the
+    notch (a foot along the heading beside the front does not fit with the walk gait's 3 cm
+    landing margin): the steps land every foot on the true steel with 2 cm between housings,
+    and end in line on the chord, with the robot's IK as the reach."""
+    z = 0.07
+    seen, steel = _corner_surface(z)
+    assert not seen.foot_fits(_pose(0.93, -0.235, z), 0.03)
+    plan = JumpPlan(
+        "walk",
+        0.64,
+        (
+            Step("rear", _pose(0.64, -0.205, 0.0), 0),
+            Step("front", _pose(0.93, 0.0, z), 1),
+            Step("rear", _pose(0.93, -0.205, z), 1),  # off: over the notch
+            Step("front", _pose(1.43, -0.205, z), 1),
+        ),
+        seen,
+    )
+    reach = IKReach(ArmIK())
+    out = onto_seen(plan, seen, reach)
+    _check_steps(out, steel, reach)
 
 
 SPAN = BridgeParams(panels=(2, 2), panel_length_m=(1.2, 1.3))  # one panel a part
@@ -147,3 +212,34 @@ def test_bridge_span_completes_every_part():
     assert out["guard_interventions"] == {}
     assert out["mujoco_warnings"] == 0
     assert out["success"] is True
+
+
+def test_a_foot_a_jump_set_over_a_chords_edge_is_reseated_onto_its_middle():
+    """A front foot 8 cm off a 0.3 m chord's middle (its footprint over the edge): the re-seat
+    swings it about the rear foot onto the chord's true middle, where its whole footprint is on
+    the steel; feet on the steel get no re-seat, unless straight after a jump (the rear foot
+    then lands in the mobile spacing on the chord's middle)."""
+    steel = shapely.box(-1.0, -0.15, 1.5, 0.15)
+    one_foot = FreeSpace(steel, footprint=replace(WHEEL_AND_ARRAY, foot_offset_m=0.0))
+
+    def feet_ok(f, r):
+        return one_foot.valid_pose(*f) and one_foot.valid_pose(*r)
+
+    yaw = np.radians(4.0)
+    front = np.array([0.0, 0.08, yaw])
+    rear = np.array([-0.5 * np.cos(yaw), 0.08 - 0.5 * np.sin(yaw), yaw])
+    assert not feet_ok(front, front) and feet_ok(rear, rear)
+    pivot = reseat_pivot(steel, feet_ok, front, rear)
+    assert pivot is not None and pivot.base == "rear"
+    assert abs(float(pivot.line_origin[1])) < 0.01  # the chord's middle (truth: y = 0)
+    to = aim_landing(pivot.at, pivot.line_origin, pivot.line_direction, front[:2] - rear[:2], 0.5)
+    landing = pivot.at + 0.5 * to
+    pose = foot_pose(np.r_[landing, 0.0], np.r_[to, 0.0], np.array([0.0, 0.0, 1.0]))
+    assert steel.contains(_footprint(pose).buffer(0.03))
+    centred = np.array([0.0, 0.0, 0.0]), np.array([-0.48, 0.0, 0.0])
+    assert reseat_pivot(steel, feet_ok, *centred) is None
+    # straight after a jump the rear foot is set down all the same: in line on the chord
+    again = reseat_pivot(steel, feet_ok, *centred, always=True)
+    assert again is not None and again.base == "front"
+    to = aim_landing(again.at, again.line_origin, again.line_direction, np.array([-1.0, 0.0]))
+    assert again.at + 0.5 * to == pytest.approx([-0.5, 0.0], abs=1e-6)

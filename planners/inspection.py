@@ -364,6 +364,17 @@ def plan_inspection(
                 break
             need = end_lead if j == len(legs) - 1 else None
             choice = _turn(robot, lead, robot.other(lead), b, d, d_next, valid, need)
+            if choice is None:
+                # a stub too short to land on: land on its line across the node instead (on
+                # the member it continues), the base foot then leading into the stub
+                through = _through_line(legs, i, j)
+                x = None if through is None else _intersection(a, b, *through)
+                if x is not None and np.linalg.norm(x - b) <= JUNCTION_M:
+                    u = _unit(through[1] - through[0])
+                    choice = _turn(robot, lead, robot.other(lead), x, d, u, valid, need)
+                    if choice is not None:
+                        _onto_line(legs, *through)
+                        a, b, d_next = legs[i][0], legs[i][1], u
             if choice is not None:
                 base_dist, base, angle, new_pos = choice
                 drive(lead, d, base_dist, a)
@@ -414,6 +425,96 @@ def plan_inspection(
         length,
         tuple(k - lead_in for k in skipped if k >= lead_in),
     )
+
+
+def _run_end(legs, k: int, step: int = 1) -> int:
+    """The last leg of the straight run starting at leg `k` (each leg within MERGE_DEG of the
+    one before), walking forward (`step` 1) or backward (-1) through `legs`."""
+    while 0 <= k + step < len(legs):
+        a, b = legs[k] if step > 0 else legs[k][::-1]
+        p, q = legs[k + step] if step > 0 else legs[k + step][::-1]
+        if np.linalg.norm(p - b) > 1e-6 or abs(math.degrees(_angle(b - a, q - p))) >= MERGE_DEG:
+            break
+        k += step
+    return k
+
+
+def _through_line(legs, i: int, j: int):
+    """For a turn from leg `i` onto leg `j` at a junction: if leg `j` starts a dead end (a
+    straight run out to a free end and back, or to the route's end) and another member of the
+    route leaves the same junction straight the other way (within 2 MERGE_DEG), their common
+    centre line: (its far end on that other member, its end in the dead end); None otherwise.
+
+    The two are one physical bar through the junction (a cross's, a T's or a K's through bar,
+    an I's flange). Its line is taken through the two members' far ends, a metre or more apart:
+    a short member's own graph nodes (a centroid and a border middle a few decimetres apart)
+    gave its direction to 15 degrees, which put a landing on the far member 20 cm off its
+    middle. Both ends are graph end nodes, which lie on the bars' centre lines.
+    """
+    node = legs[j][0]
+    q = _run_end(legs, j)
+    if q + 1 < len(legs):
+        back = abs(math.degrees(_angle(legs[q][1] - legs[q][0], legs[q + 1][1] - legs[q + 1][0])))
+        if back < REVERSE_DEG:
+            return None
+    end = legs[q][1]
+    out = _unit(end - node)
+    far = None
+    for k in range(len(legs)):
+        if k in (i, *range(j, q + 1)):
+            continue
+        for step, (p0, p1) in ((1, legs[k]), (-1, legs[k][::-1])):
+            if np.linalg.norm(p0 - node) > JUNCTION_M or np.linalg.norm(p1 - p0) < 1e-6:
+                continue
+            if abs(math.degrees(_angle(-out, p1 - p0))) > 2 * MERGE_DEG:
+                continue
+            last = _run_end(legs, k, step)
+            tip = legs[last][1] if step > 0 else legs[last][0]
+            if far is None or np.linalg.norm(tip - node) > np.linalg.norm(far - node):
+                far = tip
+    if far is None:
+        return None
+    return far, end
+
+
+def _onto_line(legs, far: np.ndarray, end: np.ndarray, tol_m: float = 0.12) -> None:
+    """Every leg along the bar from `far` to `end` (both its ends within `tol_m` of that line
+    and between its ends, its direction within 2 MERGE_DEG of the line's) moved onto the line:
+    its end points projected onto it. Where such a leg joins one that leaves the bar, both
+    meet where the other leg's line crosses the bar's (a junction's turning point)."""
+    u = _unit(end - far)
+    n = np.array([-u[1], u[0]])
+    length = float(np.linalg.norm(end - far))
+
+    def along(leg) -> bool:
+        a, b = leg
+        if np.linalg.norm(b - a) < 1e-6:
+            return False
+        if abs(math.degrees(_angle(u, b - a))) % 180.0 > 2 * MERGE_DEG and (
+            180.0 - abs(math.degrees(_angle(u, b - a))) > 2 * MERGE_DEG
+        ):
+            return False
+        return all(
+            abs(float((p - far) @ n)) <= tol_m and -0.05 <= float((p - far) @ u) <= length + 0.05
+            for p in (a, b)
+        )
+
+    def on(p: np.ndarray) -> np.ndarray:
+        return far + float((p - far) @ u) * u
+
+    moved = [along(leg) for leg in legs]
+    new = [
+        [on(a), on(b)] if m else [a.copy(), b.copy()] for (a, b), m in zip(legs, moved, strict=True)
+    ]
+    for k in range(len(legs) - 1):
+        if moved[k] == moved[k + 1] or np.linalg.norm(legs[k][1] - legs[k + 1][0]) > 1e-6:
+            continue
+        p, q = legs[k + 1] if moved[k] else legs[k]
+        x = _intersection(p, q, far, end)
+        if x is not None and np.linalg.norm(x - legs[k][1]) <= JUNCTION_M:
+            new[k][1] = x
+            new[k + 1][0] = x.copy()
+    legs[:] = [(a, b) for a, b in new]
 
 
 def _turn(robot, lead, trail, node, d, d_next, valid, need_lead=None):

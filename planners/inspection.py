@@ -369,21 +369,18 @@ def plan_inspection(
                 drive(lead, d, to_node, a)
                 break
             need = end_lead if j == len(legs) - 1 else None
-            # onto a dead end that is one bar with the member straight across the junction:
-            # along that bar's line (`_through_line`), landing on either side of the node
-            # (a stub too short to land on: on the member across, the base foot then leading
-            # into the stub); else along the next leg's own line
-            choice = None
-            through = _through_line(legs, i, j)
-            x = None if through is None else _intersection(a, b, *through)
-            if x is not None and np.linalg.norm(x - b) <= JUNCTION_M:
-                u = _unit(through[1] - through[0])
-                choice = _turn(robot, lead, robot.other(lead), x, d, u, valid, need)
-                if choice is not None:
-                    _onto_line(legs, *through)
-                    a, b, d_next = legs[i][0], legs[i][1], u
+            choice = _turn(robot, lead, robot.other(lead), b, d, d_next, valid, need)
             if choice is None:
-                choice = _turn(robot, lead, robot.other(lead), b, d, d_next, valid, need)
+                # a stub too short to land on: land on its line across the node instead (on
+                # the member it continues), the base foot then leading into the stub
+                through = _through_line(legs, i, j)
+                x = None if through is None else _intersection(a, b, *through)
+                if x is not None and np.linalg.norm(x - b) <= JUNCTION_M:
+                    u = _unit(through[1] - through[0])
+                    choice = _turn(robot, lead, robot.other(lead), x, d, u, valid, need)
+                    if choice is not None:
+                        _onto_line(legs, *through)
+                        a, b, d_next = legs[i][0], legs[i][1], u
             if choice is not None:
                 base_dist, base, angle, new_pos = choice
                 drive(lead, d, base_dist, a)

@@ -16,16 +16,16 @@ robot drives each leg with one foot leading (`controllers.steer.LineDrive`), and
   come first. The base may stop up to `EARLY_M` short of the node where the steel ends at it,
   or pivot where it stands a little past it; the swing is aimed (`aim_landing`) so the foot
   lands on the next member's centre line from where the base stands, and the executor aims it
-  again from where the base really is. A dead end that is one bar with the member straight
-  across the junction (a cross's or a T's through bar, an I's flange, a K's main bar) is turned
-  onto along that bar's line through the two members' far ends (a short member's own graph nodes
-  gave its direction to 15 degrees), and that bar's legs are moved onto it; the swing may land
-  on the member across, the base foot then leading into the dead end, which reaches an arm too
-  short to land on. Where no pivot reaches the next member even so (a stub shorter than the
-  robot, with no member across or one too short as well), the robot leaves it to the camera
-  and goes on where the route comes back to that node, turning where that member's line
-  crosses its own; the plan lists such legs as `skipped` (also a stub no pivot reaches at the
-  route's end, which then ends before it).
+  again from where the base really is. Where no pivot lands on a dead end that is one bar with
+  the member straight across the junction (an arm of a cross's or a T's through bar, an I's
+  flange or a K's main bar too short to land on), the turn is onto that bar's line through the
+  two members' far ends (a short member's own graph nodes gave its direction to 15 degrees),
+  the swing landing on the member across and the base foot then leading into the dead end;
+  that bar's legs are moved onto the line. Where no pivot reaches the next member even so (a
+  stub shorter than the robot, with no member across or one too short as well), the robot
+  leaves it to the camera and goes on where the route comes back to that node, turning where
+  that member's line crosses its own; the plan lists such legs as `skipped` (also a stub no
+  pivot reaches at the route's end, which then ends before it).
 
 Frame: the map frame the route is given in (metres, radians). The robot starts with its front
 foot at `front` and its rear foot at `rear`, and first moves along its own axis onto the route's

@@ -2,7 +2,7 @@
 
 The robot software checks its own invariants on what it observes (controllers/); this monitor
 checks what the low level actually applied and what happened in the physics, so a controller
-bug cannot hide from it. The first three are judged on the command as the low level applies it
+bug cannot hide from it. The first four are judged on the command as the low level applies it
 (`check(applied)`: in process the command itself; over the serial twin the firmware's wheel
 targets and array modes and the servos' goals, whatever the host asked):
 

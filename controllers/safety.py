@@ -6,8 +6,8 @@ Checked every control tick against the latest observation (issue 5's invariants)
 - `release_unconfirmed`: releasing an array while the other foot's array is not touched *and*
   confirmed (gap sensor at contact and contact force present);
 - `unsupported`: keeping an array released while the other one is not commanded touched, or
-  letting a touched array go (to untouched or released) while the other foot is not holding:
-  released (now or by this command) or off the steel, and not confirmed;
+  letting a touched array go (to untouched or released) while the other foot is not holding
+  on: neither adhered (touched and confirmed) nor on its wheels at the steel in mobile mode;
 - `wheels_outside_mobile`: wheel speeds while an array is commanded out of untouched mode;
 - `joint_limits`: joint targets outside the joint ranges;
 - `link_lost`: any motion while the backend reports its link lost (safe hold);
@@ -48,6 +48,12 @@ class GuardConfig:
         (-2.1, 2.1),
         (-2.97, 2.97),
     )
+
+    def __post_init__(self) -> None:
+        # plain tuples all the way down: the guard makes its bounds once per config, which
+        # holds only while no one can change a range in place
+        ranges = tuple((float(lo), float(hi)) for lo, hi in self.joint_range)
+        object.__setattr__(self, "joint_range", ranges)
 
 
 def confirmed(obs: Observation, foot: int, cfg: GuardConfig) -> bool:
@@ -115,16 +121,14 @@ class SafetyGuard:
                 self._flag("unsupported")  # a foot off its magnets: the other must hold on
                 modes[1 - k] = T
         for k in (0, 1):
-            other = obs.feet[1 - k]
-            other_off = (
-                current[1 - k] is R or modes[1 - k] is R or not (other.gap_m <= cfg.steel_gap_m)
+            j = 1 - k
+            # the other foot holds on: adhered (and not being released), or on its wheels in
+            # mobile mode (untouched, staying so, at the steel); a touched array in the air or
+            # not yet adhered is no hold
+            holding = (confirmed(obs, j, cfg) and modes[j] is not R) or (
+                current[j] is U and modes[j] is U and obs.feet[j].gap_m <= cfg.steel_gap_m
             )
-            if (
-                current[k] is T
-                and modes[k] is not T
-                and other_off
-                and not confirmed(obs, 1 - k, cfg)
-            ):
+            if current[k] is T and modes[k] is not T and not holding:
                 self._flag("unsupported")  # the only foot holding on would let go
                 modes[k] = T
         if moving and any(m is not U for m in modes):

@@ -48,8 +48,8 @@ class PointCloud:
             pts = as_points(pts)
         if not np.isfinite(pts).all():
             raise InputError("cloud holds NaN or infinite points (build it with from_array)")
-        if pts is self.points and pts.flags.writeable:
-            pts = pts.copy()  # the caller's array stays theirs (and writable)
+        if pts is self.points:
+            pts = pts.copy()  # the caller's array (or a view of one) stays theirs
         pts.setflags(write=False)
         object.__setattr__(self, "points", pts)
 

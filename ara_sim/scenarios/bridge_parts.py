@@ -231,7 +231,8 @@ def reseat_pivot(
         middle = (ends[0] + ends[-1]) / 2
         if abs(float((middle - p) @ across)) <= 0.15:
             return Pivot(base, 0.0, feet[base].copy(), middle, axis)
-    if always and feet_ok(feet[base].tolist() + [0.0], feet[base].tolist() + [0.0]):
+    pose = [float(v) for v in (front if base == "front" else rear)]  # its real yaw
+    if always and feet_ok(pose, pose):
         # on a junction (no member's width across the axis): in line with the other foot
         return Pivot(base, 0.0, feet[base].copy(), feet[base].copy(), axis)
     return None

@@ -56,3 +56,12 @@ def test_a_new_config_brings_its_own_limits():
     guard.config = GuardConfig(joint_range=((-1.0, 1.0),) * 6)
     assert guard.filter(obs, Command(joint_target_rad=target)).joint_target_rad == (1.0,) * 6
     assert guard.violations["joint_limits"] == 1
+
+
+def test_a_range_given_as_lists_cannot_change_under_the_guard():
+    ranges = [[-2.97, 2.97] for _ in range(6)]
+    guard = SafetyGuard(GuardConfig(joint_range=ranges))
+    ranges[0][1] = 1.0  # the caller's list, changed after the fact: the config is its own
+    sent = guard.filter(_obs(), Command(joint_target_rad=(2.0, 0, 0, 0, 0, 0)))
+    assert sent.joint_target_rad[0] == 2.0 and guard.violations["joint_limits"] == 0
+    assert guard.config.joint_range[0] == (-2.97, 2.97)

@@ -85,18 +85,16 @@ def check(obs: Observation, cmd: Command) -> list[str]:
             broken.append("released without the other foot confirmed")
         if modes[k] is MagnetMode.RELEASED and modes[1 - k] is not MagnetMode.TOUCHED:
             broken.append("a released foot without the other one touched")
-        other = obs.feet[1 - k]
-        other_in_air = (
-            current[1 - k] is MagnetMode.RELEASED
-            or modes[1 - k] is MagnetMode.RELEASED
-            or not (other.gap_m <= 0.01)
+        # issue 5: some array holds on at all times. After the command, foot j holds on if
+        # it stays touched and is adhered, or hovers at the steel (untouched, gap within 1 cm)
+        # having been either adhered or already on its wheels
+        j, f = 1 - k, obs.feet[1 - k]
+        after = (modes[j] is MagnetMode.TOUCHED and confirmed(obs, j)) or (
+            modes[j] is MagnetMode.UNTOUCHED
+            and f.gap_m <= 0.01
+            and (current[j] is MagnetMode.UNTOUCHED or confirmed(obs, j))
         )
-        if (
-            current[k] is MagnetMode.TOUCHED
-            and modes[k] is not MagnetMode.TOUCHED
-            and other_in_air
-            and not confirmed(obs, 1 - k)
-        ):
+        if current[k] is MagnetMode.TOUCHED and modes[k] is not MagnetMode.TOUCHED and not after:
             broken.append("the only holding array let go")
     if moving and any(m is not MagnetMode.UNTOUCHED for m in modes):
         broken.append("wheels outside mobile mode")
@@ -221,6 +219,18 @@ def test_the_only_holding_array_may_not_let_go():
         sent = guard.filter(obs, raw)
         assert sent.magnet_modes[1] is T and check(obs, sent) == []
         assert guard.violations["unsupported"] == 1
+    # a rear array touched 8 mm above the face (no force, not confirmed) is no hold either:
+    # the confirmed front may not go to hover on it
+    air = Observation(
+        0.0,
+        (0.0,) * 6,
+        (0.0,) * 6,
+        (_foot(T, 0.0, 1500.0), _foot(T, 0.008, 0.0)),
+    )
+    raw = Command(magnet_modes=(U, T))
+    assert "the only holding array let go" in check(air, raw)
+    guard = SafetyGuard()
+    assert guard.filter(air, raw).magnet_modes == (T, T) and guard.violations["unsupported"] == 1
     # both feet on the steel, the front confirmed: re-forming mobile mode (both untouched) is fine
     both = Observation(
         0.0,

@@ -108,6 +108,11 @@ def test_the_callers_array_stays_writable_and_apart():
     cloud = PointCloud(pts, "robot")
     pts[0, 0] = 1.0  # would raise if the cloud had frozen the caller's array
     assert cloud.points[0, 0] == 0.0
+    view = pts.view()
+    view.setflags(write=False)  # a read-only view of an array the caller still writes
+    cloud = PointCloud(view, "robot")
+    pts[0, 0] = 2.0
+    assert cloud.points[0, 0] == 1.0
 
 
 def test_pass_through_keeps_the_band(cloud):

@@ -201,26 +201,28 @@ class SpanRun:
         self.events.append((obs.time_s, f"part {self.part}: mapped and planned"))
         return self._hold
 
-    def _reseat(self, obs: Observation) -> Command:
-        run = self.reseat_runs[-1]
+    def _advance(self, run, obs: Observation, failing: str) -> tuple[Command, bool | None]:
+        """One tick of an inspection run: its command and None while it runs, then whether
+        it ended well (the hold it left is kept; a failed run fails the span, `failing` and
+        the run's reason saying why)."""
         cmd = run.update(obs)
         if not run.done:
-            return cmd
+            return cmd, None
         self._hold = run._hold or HOLD
         if run.failed:
-            self._fail(obs, f"part {self.part}: re-seat failed: {run.reason}")
-        else:
+            self._fail(obs, f"part {self.part}: {failing}{run.reason}")
+            return cmd, False
+        return cmd, True
+
+    def _reseat(self, obs: Observation) -> Command:
+        cmd, ok = self._advance(self.reseat_runs[-1], obs, "re-seat failed: ")
+        if ok:
             self.stage = "map"
         return cmd
 
     def _inspect(self, obs: Observation) -> Command:
-        run = self.runs[-1]
-        cmd = run.update(obs)
-        if not run.done:
-            return cmd
-        self._hold = run._hold or HOLD
-        if run.failed:
-            self._fail(obs, f"part {self.part}: {run.reason}")
+        cmd, ok = self._advance(self.runs[-1], obs, "")
+        if not ok:
             return cmd
         self.parts_completed += 1
         self.events.append((obs.time_s, f"part {self.part}: route completed"))

@@ -3,7 +3,9 @@
 The world comes from `scenes.random_jump` (target angle 0-90 deg, height -0.15 to +0.15 m, gap
 within and beyond the arm's reach, one target in four too small; start pose, depth noise, magnet
 force +-20 % and friction 0.4-0.8 drawn per trial). The label there is computed from geometry
-alone; the robot software never sees it.
+alone; the robot software never sees it. No draw is left where the geometry cannot tell (the
+band between the label's pinned and honest reach envelopes is drawn again there), so every
+trial is scored against a label its geometry proves.
 
 Success: a feasible target is jumped (both feet on the target face, mobile mode, no fall, no
 safety violation, no physics warning); an infeasible one is refused before any magnet changes

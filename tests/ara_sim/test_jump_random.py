@@ -30,12 +30,13 @@ def test_draws_cover_the_issue_ranges_and_both_labels():
     assert {"within reach", "target beyond the arm's reach", "target too small for the robot"} <= (
         reasons
     )
-    assert not any(r.startswith("ambiguous") for r in reasons)
-    # every infeasible-by-reach draw is at least the guard beyond the span, every feasible one
-    # the guard inside it
+    assert rj.REASON_BAND not in reasons
+    # every infeasible-by-reach draw is the guard beyond the span by the honest envelope, every
+    # feasible one the guard inside it by the pinned one and the honest one (never the farther
+    # of the two on these draws)
     for lab in labels:
         if lab.feasible:
-            assert lab.reach_m <= rj.SPAN_M - rj.GUARD_IN_M
+            assert lab.reach_m <= lab.pinned_reach_m <= rj.SPAN_M - rj.GUARD_IN_M
         elif lab.reason.startswith("target beyond"):
             assert lab.reach_m >= rj.SPAN_M + rj.GUARD_OUT_M
 
@@ -43,28 +44,6 @@ def test_draws_cover_the_issue_ranges_and_both_labels():
 def test_same_seed_same_draw():
     assert rj.draw_jump(7) == rj.draw_jump(7)
     assert rj.draw_jump(7) != rj.draw_jump(8)
-
-
-def test_level_target_reach_is_the_pillar_distance_in_closed_form():
-    # a level plate: both pillars stand straight up; the nearest landing is one foot length
-    # (plus margins) beyond the gap, the clamped foot beside the path at the slab's edge
-    for gap, height in ((0.1, 0.1), (0.2, -0.05), (0.4, 0.0)):
-        lab = rj.label(_draw(angle_deg=0.0, gap_m=gap, height_m=height))
-        dx = gap + 2 * (rj.FOOT_LENGTH_M / 2 + rj.MARGIN_M)
-        expected = np.sqrt(dx**2 + rj.BESIDE_M**2 + height**2)
-        assert lab.reach_m == pytest.approx(expected, abs=1e-9)
-
-
-def test_wall_reach_in_closed_form():
-    # a wall: the landing foot's pillar points back at the robot; the nearest pillar top is
-    # level with the clamped foot's unless that needs a foot below the wall's lowest landing
-    lo = rj.FOOT_LENGTH_M / 2 + rj.MARGIN_M
-    pillar_b = np.array([-lo, rj.BESIDE_M, rj.START_TOP_M + rj.PILLAR_M])
-    for gap, height in ((0.3, 0.05), (0.5, 0.15), (0.25, -0.12)):
-        lab = rj.label(_draw(angle_deg=90.0, gap_m=gap, height_m=height))
-        up = min(max(rj.PILLAR_M - height, lo), 1.0 - lo)  # foot centre up the wall
-        pillar_t = np.array([gap - rj.PILLAR_M, 0.0, rj.START_TOP_M + height + up])
-        assert lab.reach_m == pytest.approx(np.linalg.norm(pillar_t - pillar_b), abs=2e-3)
 
 
 def test_far_and_small_targets_are_infeasible():

@@ -56,9 +56,10 @@ drawn: rejection sampling, so the beyond-reach gaps kept are as if drawn from th
 envelope's alone, and the within-reach ones are the pinned envelope's as before (the
 generator never offers gaps only the honest envelope reaches: steep plates far out, where
 the robot's camera does not see them). Only draws that land in the band change: 14 of the
-200 of `ara-sim bench jump`, all first drawn beyond reach by the pinned envelope.
+200 of `ara-sim bench jump` (67 of a batch's first 1,000), all first drawn beyond reach by the
+pinned envelope.
 
-Placements (what the envelope models). A foot is its housing, a box 0.21 x 0.19 m from the
+Placements (what the honest envelope models). A foot is its housing, a box 0.21 x 0.19 m from the
 sole to the housing's top (`HOUSING_TOP_M`, wheels and magnet array inside that footprint),
 and its pillar, a square prism `2 * PILLAR_RADIUS_M` across (around the pillar's cylinder) up
 to joint 1. The clamped foot stands anywhere on the slab, the landing foot anywhere on the

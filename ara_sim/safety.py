@@ -13,6 +13,12 @@ targets and array modes and the servos' goals, whatever the host asked):
 - `joint_target_out_of_limits`: a commanded joint target outside the joint's range;
 - `wheel_off_steel`: a wheel touching anything that is not steel;
 - `physics_unstable`: MuJoCo had to reset an unstable state (also counted as a fall);
+- `physics_blowthrough`: an array's lift joint more than `blowthrough_m` outside its travel. The
+  lifts are stiff equality constraints inside joint limits; a lift that far out means the
+  solver let a constraint go (seen once at a bar junction: a noslip kick sent the array 86 mm
+  past its stop and 14 mm into the overlapping bar boxes, the foot reading 230 kN). Whatever
+  follows is no longer physics, so the run counts it (one per episode) instead of scoring the
+  controller on it;
 - a *fall*: for longer than `fall_after_s` either no robot geom touches steel and no array has
   steel within its magnets' reach (detached), or the robot's root moves faster than
   `fall_speed_m_s` (sliding or dropping: no commanded motion is that fast). Counted once per
@@ -44,6 +50,7 @@ class SafetyMonitor:
     twin: object
     fall_after_s: float = 0.2
     fall_speed_m_s: float = 1.0
+    blowthrough_m: float = 0.003
     violations: Counter = field(default_factory=Counter)
     events: list[SafetyEvent] = field(default_factory=list)
     falls: int = 0
@@ -69,6 +76,11 @@ class SafetyMonitor:
         tol = 1e-3  # under one servo tick (1.5 mRad): a goal at a limit, as the servo holds it
         lo, hi = self.twin.joint_range[:, 0], self.twin.joint_range[:, 1]
         self._target_lo, self._target_hi = (lo - tol).tolist(), (hi + tol).tolist()
+        lift_lo, lift_hi = self.twin.lift_range
+        self._lift_qadr = [int(a) for a in self.twin.lift_qadr]
+        self._lift_lo = float(lift_lo) - self.blowthrough_m
+        self._lift_hi = float(lift_hi) + self.blowthrough_m
+        self._blown = False
 
     @property
     def total_violations(self) -> int:
@@ -123,6 +135,19 @@ class SafetyMonitor:
             self._violate("physics_unstable")
             self.falls += 1
             self.events.append(SafetyEvent(tw.time_s, "fall", "physics became unstable"))
+        qpos = d.qpos
+        blown = [
+            k
+            for k, a in enumerate(self._lift_qadr)
+            if not self._lift_lo <= qpos[a] <= self._lift_hi
+        ]
+        if blown and not self._blown:
+            k = blown[0]
+            self._violate(
+                "physics_blowthrough",
+                f"{('front', 'rear')[k]} lift at {1000 * qpos[self._lift_qadr[k]]:.1f} mm",
+            )
+        self._blown = bool(blown)
         n = d.ncon
         off_steel = on_steel = False
         if n:

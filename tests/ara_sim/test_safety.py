@@ -108,3 +108,31 @@ def test_a_robot_on_its_wheels_is_attached_and_a_dropped_one_falls():
         mon.check(Command())
     assert mon.falls == 1
     assert any(e.kind == "fall" for e in mon.events)
+
+
+def test_a_lift_through_its_stop_is_flagged_once_per_episode_and_full_travel_is_not():
+    mon = _monitor(2)
+    tw = mon.twin
+    # every mode on each foot in turn, the other touched: the lifts run their whole travel
+    for k in (0, 1):
+        for mode in (T, R, T, U):
+            modes = [T, T]
+            modes[k] = mode
+            tw.set_magnet_modes(tuple(modes))
+            for _ in range(40):
+                tw.step(5)
+                mon.check(Command(magnet_modes=tuple(modes)))
+    lo, hi = tw.lift_range
+    travelled = tw.data.qpos[tw.lift_qadr]
+    assert mon.violations["physics_blowthrough"] == 0, mon.events
+    assert all(lo - 1e-3 <= z <= hi + 1e-3 for z in travelled)
+    # the array forced 86 mm past its lower stop (what a solver kick did at a bar junction)
+    a = int(tw.lift_qadr[1])
+    for z in (lo - 0.086, lo - 0.05, hi, lo - 0.004, lo - 0.002):
+        tw.data.qpos[a] = z
+        mon.check(Command(magnet_modes=(T, T)))
+    # out, still out (one episode), back in, out again (a second), within the tolerance
+    assert mon.violations["physics_blowthrough"] == 2
+    assert [e.detail for e in mon.events if e.kind == "physics_blowthrough"][0].startswith(
+        "rear lift at -88"
+    )

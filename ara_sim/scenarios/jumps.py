@@ -28,6 +28,7 @@ from ara_sim.scenarios import RunOptions, outcome_header, register, session
 from ara_sim.sim_backend import SimConfig
 from ara_sim.xtion import XtionModel
 from controllers.hardware import MagnetMode
+from controllers.jump_look import LookingJumpMission
 from controllers.jump_mission import JumpMission
 from controllers.safety import Guarded
 from scenes.catalog import build_scene
@@ -123,7 +124,7 @@ def run_jump(
     name = name or f"jump-{fixture}"
     if "extrinsics-off" in options.faults:
         backend.camera.extrinsics_error = extrinsics_error(2.0, 0.01)
-    mission = JumpMission(backend.control_period_s, seed=options.seed)
+    mission = LookingJumpMission(backend.control_period_s, seed=options.seed)
     guarded = Guarded(mission)
     watch = _MagnetWatch(guarded)
     start = time.perf_counter()
@@ -170,6 +171,9 @@ def run_jump(
         "route_length_m": None,
         "plan_wall_s": mission.plan_wall_s,
         "looked_closer_m": mission.looking.plan.drive_m if mission.looking is not None else 0.0,
+        "look_verdict": mission.look_verdict,
+        "look_m": mission.look_m,
+        "look_ms": mission.look_wall_s * 1000.0,
         "frames_rejected": mission.frames_rejected,
         **_timings(mission),
         "mujoco_warnings": warnings,

@@ -210,6 +210,7 @@ class InchwormJump:
         self._clamp_force = 0.0
         self._lift_off: np.ndarray | None = None
         self._returning = False
+        self._recovering = False  # setting the swing foot down after a peel
         self._adhered_ticks = 0
         self._via: np.ndarray | None = None
         self._drive_v = 0.0
@@ -584,10 +585,40 @@ class InchwormJump:
         self._start_segment(_offset(self._lift_off, self.cfg.approach_m), obs)
         self._return_stage = 0
 
+    def _peeled(self, obs: Observation) -> Command:
+        """The base foot is losing its grip: the swing foot is set down again where it lifted
+        off (`_return`: from a lifted foot via the pose above it, from one still at its spot
+        straight down), touched and pressed flat, then the jump stops. The base stays
+        touched throughout; the peel is not checked again during this recovery (stopping
+        half-way would leave the swing foot released in the air, holding nothing)."""
+        reason = "base foot losing its grip: swing foot set down again"
+        self._recovering = True
+        self.modes[self.swing.other] = T
+        self._q = np.asarray(obs.joint_pos_rad, float)
+        if self.phase is Phase.RELEASE or self._lift_off is None:
+            # still at its spot (its array backing off): down onto it again, array out
+            self.aborted, self.abort_reason = True, reason
+            self._returning = True
+            self._lift_off = self._swing_in_base(self._q)
+            self.modes[self.swing] = T
+            self._enter(Phase.RETURN, obs, reason)
+            self._start_segment(_offset(self._lift_off, -self.cfg.descend_overshoot_m), obs)
+            self._segment = (
+                *self._segment[:2],
+                self.cfg.descend_overshoot_m / self.cfg.descend_speed_m_s,
+            )
+            self._return_stage = 1
+            return self._cmd(self._q)
+        self._joint_path, self._leg_from, self._line = [], None, []
+        self._abort(obs, reason)
+        return self._cmd(self._q)
+
     # ------------------------------------------------------------------ the loop
     def _base_peeling(self, obs: Observation) -> bool:
-        """The clamped foot is losing its grip (the arm is prying it off): stop at once."""
-        if self.phase not in (
+        """The clamped foot is losing its grip (the arm is prying it off), while the other
+        foot is off its steel (released: from the release on)."""
+        if self._recovering or self.phase not in (
+            Phase.RELEASE,
             Phase.LIFT,
             Phase.TRANSFER,
             Phase.APPROACH,
@@ -606,12 +637,7 @@ class InchwormJump:
         if self._q is None:
             self._q = np.asarray(obs.joint_pos_rad, float)
         if self._base_peeling(obs):
-            self.aborted = True
-            self.abort_reason = self.abort_reason or "base foot losing its grip: arm stopped"
-            self._q = np.asarray(obs.joint_pos_rad, float)
-            self.modes[self.swing.other] = T
-            self._enter(Phase.DONE, obs, "stopped: base foot losing its grip")
-            return self._cmd(self._q)
+            return self._peeled(obs)
         p = self.phase
         if p is Phase.DRIVE:
             return self._drive(obs)
@@ -824,13 +850,31 @@ class InchwormJump:
                 )
             return self._cmd(self._q)
         if self._return_stage == 1:
-            if obs.feet[self.swing].gap_m <= cfg.contact_gap_m or self._track(obs):
+            foot = obs.feet[self.swing]
+            touching = (
+                foot.gap_m <= cfg.contact_gap_m or foot.contact_force_n >= cfg.contact_force_n
+            )
+            reached = self._track(obs)
+            if touching or reached or self._elapsed(obs) > cfg.segment_timeout_s:
                 self._q = np.asarray(obs.joint_pos_rad, float)
+                # pressed flat onto the face it lifted off, as a landing is (a foot back on an
+                # edge stays at 1.5 mm and never confirms)
+                here = self._swing_in_base(self._q)
+                face = self._lift_off.copy()
+                face[:3, 3] = here[:3, 3]
+                self._press_goal = _offset(_onto_plane(here, face), -cfg.press_m)
                 self._return_stage = 2
                 self._t0 = obs.time_s
             return self._cmd(self._q)
         if self.confirmed(obs, self.swing):
             self._enter(Phase.DONE, obs, "foot back at its start, clamped")
+        elif self._elapsed(obs) > cfg.confirm_timeout_s:
+            # back where it lifted off but not held: stop there, both arrays touched (the
+            # base still holds; the other pulls on whatever it reaches)
+            self._q = np.asarray(obs.joint_pos_rad, float)
+            self._enter(Phase.DONE, obs, "foot back at its start, not confirmed: stopped")
+        else:
+            self._q = self.ik.step(self._q, self.swing.other, self._press_goal, self.dt)
         return self._cmd(self._q)
 
     def _drive(self, obs: Observation) -> Command:

@@ -5,6 +5,7 @@ import pytest
 from shapely.geometry import Polygon
 
 from controllers.arm_ik import ArmIK
+from controllers.hardware import Command, MagnetMode
 from controllers.inchworm import InchwormJump, _offset, _onto_plane
 from controllers.kinematics import Foot, home_arm
 from controllers.reach import IKReach
@@ -163,3 +164,85 @@ def test_a_step_out_of_reach_by_millimetres_is_pulled_in_toward_the_other_foot(i
     assert moved[1:] == pytest.approx([0.0, 0.0], abs=1e-9)
     assert 0.006 < moved[0] <= jump.cfg.pull_in_m + 1e-9
     assert reach("front", jump.pose[Foot.REAR], goal)
+
+
+def _foot(mode, gap_m: float, force_n: float):
+    from controllers.hardware import FootState
+
+    return FootState(
+        mode, gap_m, force_n, (0.0, 0.0), (0.0, 0.0), (1, 0, 0, 0), (0, 0, 0), (0, 0, 9.8)
+    )
+
+
+class _Feet:
+    """A scripted pair of feet: each array reads at contact with `force_n` once touched, off
+    the steel (no force, `air_gap_m`) otherwise; `base_force_n` overrides the clamped foot's."""
+
+    def __init__(self):
+        self.base_force_n: float | None = None
+        self.air_gap_m = 0.01
+        self.swing_gap_m = 0.0  # the rear array's gap once touched (1.6 mm: on an edge)
+
+    def observe(self, t: float, cmd, q):
+        from controllers.hardware import Observation
+
+        feet = []
+        for k, mode in enumerate(cmd.magnet_modes):
+            touched = mode is MagnetMode.TOUCHED
+            force = 1500.0 if touched else 0.0
+            if touched and k == 0 and self.base_force_n is not None:
+                force = self.base_force_n
+            gap = (self.swing_gap_m if k == 1 else 0.0) if touched else self.air_gap_m
+            feet.append(_foot(mode, gap, force))
+        return Observation(t, tuple(q), (0.0,) * 6, tuple(feet))
+
+
+def _peel_run(ik, peel_at: str, swing_gap_m: float = 0.0):
+    """Run a one-step walk plan (the rear foot steps) through scripted feet; the front (the
+    clamped base) starts losing its grip in phase `peel_at`. Returns the jump and its commands."""
+    from dataclasses import replace
+
+    plan = replace(_walk_plan([("rear", _level_pose(-0.4, 0.0), 0)]), drive_m=0.0)
+    jump = InchwormJump(plan, 0.02, ik)
+    feet = _Feet()
+    q = np.array(home_arm(), float)
+    peeled_gap = swing_gap_m
+    cmd = Command(magnet_modes=(MagnetMode.UNTOUCHED, MagnetMode.UNTOUCHED))
+    commands, peeled = [], None
+    for k in range(2000):
+        if jump.phase.value == peel_at and peeled is None:
+            feet.base_force_n = 100.0  # far below its clamping force: peeling
+            feet.swing_gap_m = peeled_gap
+            peeled = k
+        cmd = jump.update(feet.observe(k * 0.02, cmd, q))
+        commands.append(cmd)
+        if cmd.joint_target_rad is not None:
+            q = np.array(cmd.joint_target_rad)
+        if jump.done:
+            break
+    return jump, commands[peeled:], k * 0.02
+
+
+def test_a_foot_set_down_that_never_confirms_still_ends_the_jump(ik):
+    # touched again on an edge (1.6 mm, over the 1.2 mm a confirmation needs): the jump stops
+    # within the confirmation timeout, both arrays touched, instead of waiting on forever
+    from controllers.hardware import MagnetMode as M
+
+    jump, commands, t_end = _peel_run(ik, "lift", swing_gap_m=0.0016)
+    assert jump.done and jump.aborted
+    assert commands[-1].magnet_modes == (M.TOUCHED, M.TOUCHED)
+    assert t_end < 10.0
+
+
+@pytest.mark.parametrize("peel_at", ["release", "lift"])
+def test_a_peel_sets_the_swing_foot_down_again_before_stopping(ik, peel_at):
+    # issue 5's rule for a jump that cannot go on: nothing is let go, and the jump does not
+    # stop with the swinging foot released in the air: it is touched again first
+    from controllers.hardware import MagnetMode as M
+
+    jump, commands, _ = _peel_run(ik, peel_at)
+    assert jump.done and jump.aborted and "grip" in jump.abort_reason
+    last = commands[-1].magnet_modes
+    assert last == (M.TOUCHED, M.TOUCHED), last
+    # from the peel on, the base array stays touched and is never the only one let go
+    assert all(c.magnet_modes[0] is M.TOUCHED for c in commands)

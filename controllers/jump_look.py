@@ -52,7 +52,6 @@ class LookConfig:
     look_samples: int = 40  # a look is worth its drive where it shows this many more points
     min_look_m: float = 0.05  # nor where the drive is shorter than this
     drive_step_m: float = 0.02  # the look's drives tried
-    end_share: float = 0.8  # the drive's own end is taken if it shows this share of the best
     free_samples: int = 25  # the target ends: at least this many points free
     free_fraction: float = 0.5  # and at least this share of those observed
     same_plane_deg: float = 5.0  # two frames' targets are one plane within this angle
@@ -201,8 +200,8 @@ class LookingJumpMission(JumpMission):
     def _best_look(
         self, points: np.ndarray, normal: np.ndarray, frame, drive_max: float
     ) -> tuple[float, int]:
-        """The drive (along the plan's) whose view shows most of `points` (the plan's whole
-        drive if it shows nearly as many), and how many more it shows than this frame does."""
+        """The drive (along the plan's) whose view shows most of `points`, and how many more
+        it shows than this frame does."""
         cfg = self.look_cfg
         t = np.asarray(frame.camera_to_base, float)
 
@@ -213,13 +212,11 @@ class LookingJumpMission(JumpMission):
             return int(mask.sum())
 
         now = seen_from(0.0)
-        if drive_max < cfg.min_look_m:
+        drives = np.arange(cfg.min_look_m, drive_max + 1e-9, cfg.drive_step_m)
+        if len(drives) == 0:
             return 0.0, 0
-        drives = [*np.arange(cfg.min_look_m, drive_max - 1e-9, cfg.drive_step_m), drive_max]
         counts = [seen_from(float(d)) for d in drives]
         k = int(np.argmax(counts))
-        if counts[-1] >= cfg.end_share * counts[k]:
-            k = len(drives) - 1  # from where the drive stops anyway: no stop on the way
         return float(drives[k]), counts[k] - now
 
     def _after_look(self, frame) -> None:

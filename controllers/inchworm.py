@@ -600,39 +600,21 @@ class InchwormJump:
         self._return_stage = 0
 
     def _peeled(self, obs: Observation) -> Command:
-        """The base foot is losing its grip: the swing foot is set down again where it lifted
-        off (`_return`: from a lifted foot via the pose above it, from one still at its spot
-        straight down), touched and pressed flat, then the jump stops. The base stays
-        touched throughout; the peel is not checked again during this recovery (stopping
-        half-way would leave the swing foot released in the air, holding nothing)."""
-        reason = "base foot losing its grip: swing foot set down again"
+        """The base foot is losing its grip: the swing foot goes back to where it lifted off
+        (`_return`: via the pose above it), is touched and pressed flat, then the jump stops.
+        The base stays touched throughout; the peel is not watched again during this recovery
+        (stopping half-way would leave the swing foot released in the air, holding nothing)."""
         self._recovering = True
         self.modes[self.swing.other] = T
         self._q = np.asarray(obs.joint_pos_rad, float)
-        if self.phase is Phase.RELEASE or self._lift_off is None:
-            # still at its spot (its array backing off): down onto it again, array out
-            self.aborted, self.abort_reason = True, reason
-            self._returning = True
-            self._lift_off = self._swing_in_base(self._q)
-            self.modes[self.swing] = T
-            self._enter(Phase.RETURN, obs, reason)
-            self._start_segment(_offset(self._lift_off, -self.cfg.descend_overshoot_m), obs)
-            self._segment = (
-                *self._segment[:2],
-                self.cfg.descend_overshoot_m / self.cfg.descend_speed_m_s,
-            )
-            self._return_stage = 1
-            return self._cmd(self._q)
         self._joint_path, self._leg_from, self._line = [], None, []
-        self._abort(obs, reason)
+        self._abort(obs, "base foot losing its grip: swing foot set down again")
         return self._cmd(self._q)
 
     # ------------------------------------------------------------------ the loop
     def _base_peeling(self, obs: Observation) -> bool:
-        """The clamped foot is losing its grip (the arm is prying it off), while the other
-        foot is off its steel (released: from the release on)."""
+        """The clamped foot is losing its grip (the arm is prying it off)."""
         if self._recovering or self.phase not in (
-            Phase.RELEASE,
             Phase.LIFT,
             Phase.TRANSFER,
             Phase.APPROACH,

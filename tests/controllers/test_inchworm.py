@@ -234,7 +234,7 @@ def test_a_foot_set_down_that_never_confirms_still_ends_the_jump(ik):
     assert t_end < 10.0
 
 
-@pytest.mark.parametrize("peel_at", ["release", "lift"])
+@pytest.mark.parametrize("peel_at", ["lift", "transfer"])
 def test_a_peel_sets_the_swing_foot_down_again_before_stopping(ik, peel_at):
     # issue 5's rule for a jump that cannot go on: nothing is let go, and the jump does not
     # stop with the swinging foot released in the air: it is touched again first

@@ -36,10 +36,14 @@ gap the plan had between them, and a target just out of the arm's reach from the
 into the mobile spacing is at full stretch) is pulled in toward the other foot; the transfer
 then ends at the approach height if the clearance above the target is out of reach.
 
-A touch-down that does not come in time aborts: the foot goes back to where it lifted off and
-clamps there; nothing else is ever released. An array that touches but does not adhere (not
-steel) stops the jump where it is, both arrays touched: moving on could pry the base foot off.
-So does a base foot that starts to lose its grip while the other swings.
+A touch-down that does not come in time aborts: the foot goes back to where it lifted off,
+is pressed flat there and clamps (if it does not confirm within the confirmation timeout, the
+jump stops there, both arrays touched); nothing else is ever released. An array that touches
+but does not adhere (not steel) stops the jump where it is, both arrays touched: moving on could
+pry the base foot off. A base foot that starts to lose its grip while the other swings stops the
+jump too, once the swinging foot is back where it lifted off, set down and touched (not left
+released in the air). A lift whose reference pose stops advancing (the IK settles off its line)
+ends where it is after `stall_s`, not after the segment's timeout.
 """
 
 from __future__ import annotations

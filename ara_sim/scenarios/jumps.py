@@ -1,5 +1,9 @@
 """Jump scenarios (thesis 5.2.2): perceive the surface ahead, plan, inch-worm onto it.
 
+The robot runs `controllers.jump_look.LookingJumpMission`: `JumpMission` with the steel its plan
+assumes beyond the image's edge checked (and looked at from along the plan's drive) before any
+magnet changes; a trial reports `look_verdict`, `look_m` (the look's drive) and `look_ms`.
+
 `jump-perpendicular`: from a floor slab onto a perpendicular wall slab. Success: both feet end
 on the target face (ground truth: on its plane and inside its outline, soles facing out), in
 mobile mode, with no fall, no safety violation and no physics warning; a refusal of a feasible

@@ -93,7 +93,6 @@ class JumpConfig:
     descend_overshoot_m: float = 0.02
     contact_grace_s: float = 0.3  # a descent line's end is held this long before aborting
     segment_timeout_s: float = 12.0
-    stall_s: float = 1.0  # a lift whose reference has not moved on this long ends where it is
     settle_s: float = 0.6
     drive_speed_m_s: float = 0.08
     drive_accel_m_s2: float = 0.2
@@ -215,7 +214,6 @@ class InchwormJump:
         self._clamp_force = 0.0
         self._lift_off: np.ndarray | None = None
         self._returning = False
-        self._advanced = (0.0, 0.0)  # the current segment's progress and when it last grew
         self._recovering = False  # setting the swing foot down after a peel
         self._adhered_ticks = 0
         self._via: np.ndarray | None = None
@@ -351,18 +349,6 @@ class InchwormJump:
         self._segment = (start, goal_base, duration)
         self._progress = 0.0
         self._t0 = obs.time_s
-        self._advanced = (0.0, obs.time_s)
-
-    def _stalled(self, obs: Observation) -> bool:
-        """The segment's reference has not moved on for `stall_s`: the IK cannot follow it
-        any closer than `track_lag_m` (a lift off the slab with the other foot on a steep wall:
-        the stretched arm settles 3.5 mm off the line half-way up and its joints cycle between
-        two solutions), so waiting for the segment's timeout changes nothing."""
-        progress, since = self._advanced
-        if self._progress > progress + 1e-9:
-            self._advanced = (self._progress, obs.time_s)
-            return False
-        return obs.time_s - since >= self.cfg.stall_s
 
     def _track(self, obs: Observation) -> bool:
         """One IK tick along the current segment; True once the end pose is reached.
@@ -667,7 +653,7 @@ class InchwormJump:
                 self._start_segment(_offset(self._lift_off, cfg.lift_m), obs)
             return self._cmd(self._q)
         if p is Phase.LIFT:
-            if self._track(obs) or self._stalled(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
+            if self._track(obs) or self._elapsed(obs) > cfg.segment_timeout_s:
                 lifted = self._swing_in_base(self._q)
                 if not self._lifted_more and self._surface_clearance(lifted) < 0.0:
                     # lifted beside a higher surface (the target's edge within the path check's

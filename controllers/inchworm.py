@@ -42,8 +42,7 @@ jump stops there, both arrays touched); nothing else is ever released. An array 
 but does not adhere (not steel) stops the jump where it is, both arrays touched: moving on could
 pry the base foot off. A base foot that starts to lose its grip while the other swings stops the
 jump too, once the swinging foot is back where it lifted off, set down and touched (not left
-released in the air). A lift whose reference pose stops advancing (the IK settles off its line)
-ends where it is after `stall_s`, not after the segment's timeout.
+released in the air).
 """
 
 from __future__ import annotations

@@ -36,13 +36,16 @@ gap the plan had between them, and a target just out of the arm's reach from the
 into the mobile spacing is at full stretch) is pulled in toward the other foot; the transfer
 then ends at the approach height if the clearance above the target is out of reach.
 
-A touch-down that does not come in time aborts: the foot goes back to where it lifted off,
-is pressed flat there and clamps (if it does not confirm within the confirmation timeout, the
-jump stops there, both arrays touched); nothing else is ever released. An array that touches
-but does not adhere (not steel) stops the jump where it is, both arrays touched: moving on could
-pry the base foot off. A base foot that starts to lose its grip while the other swings stops the
-jump too, once the swinging foot is back where it lifted off, set down and touched (not left
-released in the air).
+A touch-down that does not come in time aborts: the foot goes back to where it lifted off
+(on down along the face's normal, up to `return_reach_m` more, until it meets the steel: a base
+foot that has tilted puts the face lower than the arm's model does), is pressed flat there and
+clamps (if it does not confirm within the confirmation timeout, the jump stops there, both
+arrays touched); nothing else is ever released. An array that touches but does not adhere (not
+steel) stops the jump where it is, both arrays touched: moving on could pry the base foot off.
+A base foot that starts to lose its grip while the other swings stops the jump too, once the
+swinging foot is back where it lifted off, set down and touched (not left released in the air);
+a swinging array already touched and at the steel when the peel starts is kept (it is the hold
+then), pressed flat where it is.
 """
 
 from __future__ import annotations
@@ -90,6 +93,7 @@ class JumpConfig:
     rot_speed_rad_s: float = 0.45
     descend_speed_m_s: float = 0.03
     descend_overshoot_m: float = 0.02
+    return_reach_m: float = 0.06  # a return may go on down this much past its overshoot
     contact_grace_s: float = 0.3  # a descent line's end is held this long before aborting
     segment_timeout_s: float = 12.0
     settle_s: float = 0.6
@@ -214,6 +218,7 @@ class InchwormJump:
         self._lift_off: np.ndarray | None = None
         self._returning = False
         self._recovering = False  # setting the swing foot down after a peel
+        self._return_down = 0.0  # a return's way on down past its overshoot (`_return`)
         self._adhered_ticks = 0
         self._via: np.ndarray | None = None
         self._drive_v = 0.0
@@ -581,12 +586,13 @@ class InchwormJump:
 
     def _abort(self, obs: Observation, reason: str) -> None:
         self.aborted = True
-        self.abort_reason = reason
+        self.abort_reason = self.abort_reason or reason  # the first cause is the one to report
         self._returning = True
         self.modes[self.swing] = R
         self._enter(Phase.RETURN, obs, reason)
         self._start_segment(_offset(self._lift_off, self.cfg.approach_m), obs)
         self._return_stage = 0
+        self._return_down = 0.0  # how far past the overshoot the return has gone on down
 
     def _peeled(self, obs: Observation) -> Command:
         """The base foot is losing its grip: the swing foot goes back to where it lifted off
@@ -597,8 +603,24 @@ class InchwormJump:
         self.modes[self.swing.other] = T
         self._q = np.asarray(obs.joint_pos_rad, float)
         self._joint_path, self._leg_from, self._line = [], None, []
+        if self.modes[self.swing] is T and self._touching(obs.feet[self.swing]):
+            # the swing array is already on the steel and pulling (set down on a return, or
+            # touching down): it is the hold now; releasing it would leave only the peeling
+            # base. It is pressed flat where it is and the jump stops there, both touched
+            self.aborted, self._returning = True, True
+            self.abort_reason = self.abort_reason or "base foot losing its grip: stopped"
+            self._enter(Phase.RETURN, obs, "base foot losing its grip: swing foot held down")
+            self._press_goal = _offset(self._swing_in_base(self._q), -self.cfg.press_m)
+            self._return_stage, self._t0 = 2, obs.time_s
+            return self._cmd(self._q)
         self._abort(obs, "base foot losing its grip: swing foot set down again")
         return self._cmd(self._q)
+
+    def _touching(self, foot) -> bool:
+        """An array at the steel: at contact by its gap, or with contact force (on an edge)."""
+        return (
+            foot.gap_m <= self.cfg.contact_gap_m or foot.contact_force_n >= self.cfg.contact_force_n
+        )
 
     # ------------------------------------------------------------------ the loop
     def _base_peeling(self, obs: Observation) -> bool:
@@ -835,11 +857,20 @@ class InchwormJump:
                 )
             return self._cmd(self._q)
         if self._return_stage == 1:
-            foot = obs.feet[self.swing]
-            touching = (
-                foot.gap_m <= cfg.contact_gap_m or foot.contact_force_n >= cfg.contact_force_n
-            )
+            touching = self._touching(obs.feet[self.swing])
             reached = self._track(obs)
+            if reached and not touching and self._return_down < cfg.return_reach_m - 1e-9:
+                # at the goal in the arm's model but not on the steel: the base has tilted
+                # (peeling, or on an edge) and the face is lower than the model puts it. On
+                # down along the normal, a little at a time, up to `return_reach_m` more
+                self._return_down += cfg.descend_overshoot_m
+                deeper = _offset(self._lift_off, -cfg.descend_overshoot_m - self._return_down)
+                self._start_segment(deeper, obs)
+                self._segment = (
+                    *self._segment[:2],
+                    cfg.descend_overshoot_m / cfg.descend_speed_m_s,
+                )
+                return self._cmd(self._q)
             if touching or reached or self._elapsed(obs) > cfg.segment_timeout_s:
                 self._q = np.asarray(obs.joint_pos_rad, float)
                 # pressed flat onto the face it lifted off, as a landing is (a foot back on an

@@ -193,8 +193,8 @@ class LookingJumpMission(JumpMission):
             self._look = replace(plan, gait="look", drive_m=drive, steps=())
             self._looked_at = None  # the frame to check is one taken after this drive
             self.look_verdict = "looking"
-        else:
-            self.look_verdict = "out of view"
+        else:  # no look shows more: the plan stands on what this frame shows
+            self.look_verdict = "seen to go on" if here.supported else "out of view"
         self.look_wall_s += time.perf_counter() - start
 
     def _best_look(
@@ -226,6 +226,10 @@ class LookingJumpMission(JumpMission):
         cfg = self.look_cfg
         plan, base, seen, points = self._pending
         self._pending = None
+        if len(frame.points_camera_m) < 100:  # a blank frame shows nothing either way
+            self.look_verdict = "blind after a look"
+            self.refusal = Refusal("the depth frame after the closer look holds almost no points")
+            return
         driven = float(self.looking.pose[Foot.FRONT][0, 3])
         self.look_m = driven
         points = points - np.array([driven, 0.0, 0.0])

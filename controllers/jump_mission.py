@@ -66,6 +66,7 @@ class JumpMission:
         self.look_range_m = 0.6  # the camera comes this close to the target's near edge
         self.min_look_m = 0.1  # a look closer than this is not worth the drive
         self.looking: InchwormJump | None = None
+        self.looked_closer_m = 0.0  # the closer look's drive, if one was taken
         self._look: JumpPlan | None = None  # set by `_plan`: drive (no steps), look again
         self._looked_at: float | None = None  # when the closer look's drive stopped
 
@@ -174,6 +175,7 @@ class JumpMission:
             return
         look = self._closer_look(target, result, float(frame.camera_to_base[0, 3]))
         if look > 0.0:
+            self.looked_closer_m = look
             self._look = replace(result, gait="look", drive_m=look, steps=())
         else:
             self.plan = result

@@ -18,9 +18,10 @@ Two gaits, chosen by the angle between the base and target planes:
 - `walk` (near-parallel surfaces: steps up or down, gaps): with level feet the arm spans at most
   0.5 m, so the feet shuffle across one at a time (separation between `min_separation_m` and the
   reach the IK allows), landing only where a whole foot fits on steel. A target that runs out
-  of the image's top edge ahead is assumed to continue (as in the cross gait); where the
-  camera can see the steel a plan assumes there, `controllers.jump_look` checks it before any
-  magnet changes.
+  of the image's top edge ahead is assumed to continue (as in the cross gait); in the jump-*
+  scenarios, where the camera can see the steel a plan assumes there,
+  `controllers.jump_look` checks it before any magnet changes (the bridge's splice jump does
+  not look).
 
 Between `both_gaits_deg` (10-45 deg) the other gait is tried when the one the angle chooses
 finds no plan (a 25-30 deg slope the cross gait cannot climb within reach, the walk gait can).

@@ -174,7 +174,7 @@ def run_jump(
         "coverage": None,
         "route_length_m": None,
         "plan_wall_s": mission.plan_wall_s,
-        "looked_closer_m": mission.looking.plan.drive_m if mission.looking is not None else 0.0,
+        "looked_closer_m": mission.looked_closer_m,
         "look_verdict": mission.look_verdict,
         "look_m": mission.look_m,
         "look_ms": mission.look_wall_s * 1000.0,

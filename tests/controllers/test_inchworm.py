@@ -175,52 +175,87 @@ def _foot(mode, gap_m: float, force_n: float):
 
 
 class _Feet:
-    """A scripted pair of feet: each array reads at contact with `force_n` once touched, off
-    the steel (no force, `air_gap_m`) otherwise; `base_force_n` overrides the clamped foot's."""
+    """A scripted pair of feet. The front (the clamped base) reads at contact with 1500 N once
+    touched (`base_force_n` overrides its force). The rear (the swinging foot) is at the steel
+    only where its pose in the arm's model puts it: before it lifts off, or at or below the
+    plane it lifted off (lowered by `face_drop_m`: a tilted base puts the face lower than the
+    model does), within `steel_radius_m` of the lift-off along that plane if given (no steel at
+    the target then). Touched and at the steel it reads `swing_gap_m` and 1500 N; otherwise an
+    array reads `air_gap_m` and no force."""
 
     def __init__(self):
         self.base_force_n: float | None = None
         self.air_gap_m = 0.01
-        self.swing_gap_m = 0.0  # the rear array's gap once touched (1.6 mm: on an edge)
+        self.swing_gap_m = 0.0  # the rear array's gap at the steel (1.6 mm: on an edge)
+        self.face_drop_m = 0.0
+        self.steel_radius_m: float | None = None
 
-    def observe(self, t: float, cmd, q):
+    def swing_at_steel(self, jump, q) -> bool:
+        lift_off = jump._lift_off
+        if lift_off is None:
+            return True
+        d = jump._swing_in_base(np.asarray(q, float))[:3, 3] - lift_off[:3, 3]
+        normal = lift_off[:3, 2]
+        along = float(normal @ d)
+        if self.steel_radius_m is not None:
+            if np.linalg.norm(d - along * normal) > self.steel_radius_m:
+                return False
+        return along <= 0.002 - self.face_drop_m
+
+    def observe(self, t: float, cmd, q, jump):
         from controllers.hardware import Observation
 
         feet = []
         for k, mode in enumerate(cmd.magnet_modes):
             touched = mode is MagnetMode.TOUCHED
-            force = 1500.0 if touched else 0.0
-            if touched and k == 0 and self.base_force_n is not None:
-                force = self.base_force_n
-            gap = (self.swing_gap_m if k == 1 else 0.0) if touched else self.air_gap_m
+            if k == 0:
+                force = (self.base_force_n or 1500.0) if touched else 0.0
+                gap = 0.0 if touched else self.air_gap_m
+            elif touched and self.swing_at_steel(jump, q):
+                force, gap = 1500.0, self.swing_gap_m
+            else:
+                force, gap = 0.0, self.air_gap_m
             feet.append(_foot(mode, gap, force))
         return Observation(t, tuple(q), (0.0,) * 6, tuple(feet))
 
 
-def _peel_run(ik, peel_at: str, swing_gap_m: float = 0.0):
-    """Run a one-step walk plan (the rear foot steps) through scripted feet; the front (the
-    clamped base) starts losing its grip in phase `peel_at`. Returns the jump and its commands."""
+def _peel_run(ik, peel_at, swing_gap_m: float = 0.0, face_drop_m: float = 0.0, steel_radius_m=None):
+    """Run a one-step walk plan (the rear foot steps 0.1 m on the same plane) through scripted
+    feet; the front (the clamped base) starts losing its grip in phase `peel_at` (a phase's
+    name, or a test of the jump). Returns the jump, its commands from the peel on, the end
+    time and the rear foot's last joint positions."""
     from dataclasses import replace
 
     plan = replace(_walk_plan([("rear", _level_pose(-0.4, 0.0), 0)]), drive_m=0.0)
     jump = InchwormJump(plan, 0.02, ik)
     feet = _Feet()
+    feet.steel_radius_m = steel_radius_m
     q = np.array(home_arm(), float)
-    peeled_gap = swing_gap_m
     cmd = Command(magnet_modes=(MagnetMode.UNTOUCHED, MagnetMode.UNTOUCHED))
     commands, peeled = [], None
-    for k in range(2000):
-        if jump.phase.value == peel_at and peeled is None:
+    due = (lambda j: j.phase.value == peel_at) if isinstance(peel_at, str) else peel_at
+    for k in range(3000):
+        if peeled is None and due(jump):
             feet.base_force_n = 100.0  # far below its clamping force: peeling
-            feet.swing_gap_m = peeled_gap
+            feet.swing_gap_m = swing_gap_m
+            feet.face_drop_m = face_drop_m
             peeled = k
-        cmd = jump.update(feet.observe(k * 0.02, cmd, q))
+        cmd = jump.update(feet.observe(k * 0.02, cmd, q, jump))
         commands.append(cmd)
         if cmd.joint_target_rad is not None:
             q = np.array(cmd.joint_target_rad)
         if jump.done:
             break
-    return jump, commands[peeled:], k * 0.02
+    assert peeled is not None, "the peel never started"
+    return jump, commands[peeled:], k * 0.02, q
+
+
+def _off_lift_off(jump, q) -> tuple[float, float]:
+    """The swing foot's offset from where it lifted off: (along the face's normal, across)."""
+    d = jump._swing_in_base(np.asarray(q, float))[:3, 3] - jump._lift_off[:3, 3]
+    normal = jump._lift_off[:3, 2]
+    along = float(normal @ d)
+    return along, float(np.linalg.norm(d - along * normal))
 
 
 def test_a_foot_set_down_that_never_confirms_still_ends_the_jump(ik):
@@ -228,21 +263,48 @@ def test_a_foot_set_down_that_never_confirms_still_ends_the_jump(ik):
     # within the confirmation timeout, both arrays touched, instead of waiting on forever
     from controllers.hardware import MagnetMode as M
 
-    jump, commands, t_end = _peel_run(ik, "lift", swing_gap_m=0.0016)
+    jump, commands, t_end, q = _peel_run(ik, "lift", swing_gap_m=0.0016)
     assert jump.done and jump.aborted
     assert commands[-1].magnet_modes == (M.TOUCHED, M.TOUCHED)
     assert t_end < 10.0
+    along, across = _off_lift_off(jump, q)
+    assert across < 0.005 and -0.01 < along < 0.003  # set down where it lifted off
 
 
 @pytest.mark.parametrize("peel_at", ["lift", "transfer"])
-def test_a_peel_sets_the_swing_foot_down_again_before_stopping(ik, peel_at):
+@pytest.mark.parametrize("face_drop_m", [0.0, 0.034])
+def test_a_peel_sets_the_swing_foot_down_again_before_stopping(ik, peel_at, face_drop_m):
     # issue 5's rule for a jump that cannot go on: nothing is let go, and the jump does not
-    # stop with the swinging foot released in the air: it is touched again first
+    # stop with the swinging foot released in the air: it is set down on the steel and touched
+    # first, also where the tilting base has put the face 34 mm below the arm's model of it
+    # (jump-random seed 1520210533 had stopped with the foot that far up, holding nothing)
     from controllers.hardware import MagnetMode as M
 
-    jump, commands, _ = _peel_run(ik, peel_at)
+    jump, commands, _, q = _peel_run(ik, peel_at, face_drop_m=face_drop_m)
     assert jump.done and jump.aborted and "grip" in jump.abort_reason
     last = commands[-1].magnet_modes
     assert last == (M.TOUCHED, M.TOUCHED), last
+    assert "clamped" in jump.events[-1][1], jump.events[-1]
+    along, across = _off_lift_off(jump, q)
+    assert across < 0.005 and -face_drop_m - 0.01 < along <= 0.002 - face_drop_m
     # from the peel on, the base array stays touched and is never the only one let go
     assert all(c.magnet_modes[0] is M.TOUCHED for c in commands)
+
+
+def test_a_peel_after_the_foot_is_set_down_again_keeps_it_touched(ik):
+    # no steel at the target: the touch-down never comes, the foot goes back and is set down
+    # where it lifted off; the base starts to peel while that foot is pressed on: the array at
+    # the steel is the hold then, and it is never released
+    from controllers.hardware import MagnetMode as M
+
+    def set_down(jump) -> bool:
+        return jump.phase.value == "return" and jump._return_stage == 2
+
+    jump, commands, _, q = _peel_run(ik, set_down, steel_radius_m=0.05)
+    assert jump.done and jump.aborted
+    assert "touch-down" in jump.abort_reason, jump.abort_reason  # the first cause, kept
+    assert all(c.magnet_modes == (M.TOUCHED, M.TOUCHED) for c in commands), {
+        c.magnet_modes for c in commands
+    }
+    along, across = _off_lift_off(jump, q)
+    assert across < 0.005 and along <= 0.002

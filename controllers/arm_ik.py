@@ -23,13 +23,17 @@ the best iterate, not the last.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
 import mink
 import numpy as np
+from numpy.linalg import _umath_linalg
 
 from controllers.kinematics import JOINTS, ArmKinematics, Foot, home_arm, invert
+
+_SOLVE1 = _umath_linalg.solve1  # np.linalg.solve's own ufunc for one right-hand side
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,24 @@ def pose_error(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     return dp, float(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
+def _solve(a: np.ndarray, b: np.ndarray) -> list[float]:
+    """`np.linalg.solve(a, b).tolist()` for one matrix and one vector, without the wrapper's
+    cost per call: the same LAPACK routine through the same ufunc, so the same result bit for
+    bit; a singular matrix (a result not finite) goes through `np.linalg.solve` to raise as it
+    does."""
+    x = _SOLVE1(a, b, signature="dd->d").tolist()
+    if not math.isfinite(sum(x)):
+        return np.linalg.solve(a, b).tolist()
+    return x
+
+
+def _clip(v: float, lo: float, hi: float) -> float:
+    """`np.clip` of one coordinate against array bounds: a tie (0.0 against -0.0 too) takes
+    the bound, NaN stays NaN."""
+    v = v if v > lo or v != v else lo
+    return v if v < hi or v != v else hi
+
+
 def box_qp(
     H: np.ndarray, c: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_iterations: int = 50
 ) -> np.ndarray:
@@ -74,42 +96,55 @@ def box_qp(
     minimum of the face, releases the held bound whose multiplier has the wrong sign. Exact
     up to rounding; with six variables it ends within a few iterations (the cap only guards
     against cycling on degenerate faces, and what it returns is still inside the box).
+
+    The linear algebra (solves, H @ x) is numpy's; the bookkeeping on six coordinates is done
+    on Python floats, whose arithmetic is the same IEEE double arithmetic: the result is the
+    same, bit for bit, as the same method written with numpy arrays throughout (about 4 times
+    the time, all of it numpy's overhead per call on arrays this small).
     """
-    x = np.linalg.solve(H, -c)
-    side = np.where(x < lower, -1, np.where(x > upper, 1, 0))  # held at lower / upper bound
-    x = np.clip(x, lower, upper)
-    if not side.any():
-        return x
+    n = len(c)
+    x = _solve(H, -c)
+    lo, hi = lower.tolist(), upper.tolist()
+    side = [-1 if v < l else (1 if v > h else 0) for v, l, h in zip(x, lo, hi, strict=True)]
+    x = [_clip(v, l, h) for v, l, h in zip(x, lo, hi, strict=True)]
+    if not any(side):
+        return np.array(x)
     for _ in range(max_iterations):
-        free = side == 0
-        g = H @ x + c
-        p = np.zeros_like(x)
-        if free.any():
-            p[free] = np.linalg.solve(H[np.ix_(free, free)], -g[free])
-        alpha, block = 1.0, -1
-        for i in np.flatnonzero(free):
-            if p[i] < 0.0 and x[i] + p[i] < lower[i]:
-                t, bound = (lower[i] - x[i]) / p[i], -1
-            elif p[i] > 0.0 and x[i] + p[i] > upper[i]:
-                t, bound = (upper[i] - x[i]) / p[i], 1
+        free = [i for i in range(n) if side[i] == 0]
+        g = (H @ np.array(x) + c).tolist()
+        p = [0.0] * n
+        if len(free) == n:
+            p = _solve(H, -np.array(g))
+        elif free:
+            idx = np.array(free)
+            sub = _solve(H[idx[:, None], idx], -np.array([g[i] for i in free]))
+            for i, v in zip(free, sub, strict=True):
+                p[i] = v
+        alpha, block, block_side = 1.0, -1, 0
+        for i in free:
+            xi, pi = x[i], p[i]
+            if pi < 0.0 and xi + pi < lo[i]:
+                t, bound = (lo[i] - xi) / pi, -1
+            elif pi > 0.0 and xi + pi > hi[i]:
+                t, bound = (hi[i] - xi) / pi, 1
             else:
                 continue
             if t < alpha:
                 alpha, block, block_side = t, i, bound
-        x = x + alpha * p
+        x = [xi + alpha * pi for xi, pi in zip(x, p, strict=True)]
         if block >= 0:
             side[block] = block_side
-            x[block] = lower[block] if block_side < 0 else upper[block]
+            x[block] = lo[block] if block_side < 0 else hi[block]
             continue
         # the minimum on this face: a held bound may go if the objective pulls off it
-        g = H @ x + c
-        pull = -g * side  # > 0: the gradient pushes into the bound (its multiplier)
-        pull[side == 0] = np.inf
-        k = int(np.argmin(pull))
-        if pull[k] >= -1e-12 * max(1.0, float(np.abs(g).max())):
+        g = (H @ np.array(x) + c).tolist()
+        # the gradient into each held bound (its multiplier; > 0: it pushes into the bound)
+        pull = [-gi * s if s else math.inf for gi, s in zip(g, side, strict=True)]
+        k = min(range(n), key=pull.__getitem__)  # the first of the smallest, as np.argmin
+        if pull[k] >= -1e-12 * max(1.0, max(abs(gi) for gi in g)):
             break
         side[k] = 0
-    return np.clip(x, lower, upper)
+    return np.array([_clip(v, l, h) for v, l, h in zip(x, lo, hi, strict=True)])
 
 
 class ArmIK:

@@ -131,6 +131,45 @@ def test_box_qp_finds_the_enumerated_minimum():
         assert np.allclose(x, ref, atol=1e-7)
 
 
+def test_box_qp_on_six_variables_as_reach_poses_them():
+    """Six variables, ill-conditioned H (a Jacobian's normal matrix plus small damping), bounds
+    tight enough that most problems hold several of them: the enumerated minimum each time."""
+    rng = np.random.default_rng(7)
+    held = 0
+    for _ in range(150):
+        j = rng.normal(size=(6, 6)) @ np.diag(10.0 ** rng.uniform(-3, 0, 6))
+        H = j.T @ j + 1e-6 * np.eye(6)
+        c = rng.normal(size=6)
+        lower = -rng.uniform(0.0, 0.5, 6)
+        upper = rng.uniform(0.0, 0.5, 6)
+        if rng.random() < 0.2:
+            lower[rng.integers(6)] = 0.0  # a joint on its margin: no room on one side
+        x = box_qp(H, c, lower, upper)
+        ref = brute_force_box_qp(H, c, lower, upper)
+        assert np.all(x >= lower) and np.all(x <= upper)
+        assert 0.5 * x @ H @ x + c @ x <= 0.5 * ref @ H @ ref + c @ ref + 1e-9
+        held += int(np.sum((x == lower) | (x == upper)))
+    assert held > 150  # the bounds were in play, not just the unconstrained minimum
+
+
+def test_box_qp_clips_as_numpy_does():
+    """The coordinate clip of box_qp against np.clip with array bounds, signed zeros and ties
+    included (the result must be the one the numpy formulation gave, bit for bit)."""
+    from controllers.arm_ik import _clip
+
+    values = [-1.0, -0.0, 0.0, 0.5, 1.0, np.nan]
+    for v in values:
+        for lo in values[:-1]:
+            for hi in values[:-1]:
+                if lo > hi:
+                    continue
+                want = np.clip(np.full(6, v), np.full(6, lo), np.full(6, hi))[3]
+                got = _clip(v, lo, hi)
+                assert (np.isnan(want) and np.isnan(got)) or (
+                    got == want and np.signbit(got) == np.signbit(want)
+                )
+
+
 @pytest.mark.parametrize("base", [Foot.FRONT, Foot.REAR])
 def test_an_offline_iteration_is_minks_qp_solved_by_daqp(base):
     """Without the step bound, one reach() iteration is the step mink's solve_ik takes with the

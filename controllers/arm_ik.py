@@ -31,8 +31,9 @@ import mink
 import numpy as np
 from numpy.linalg import _umath_linalg
 
-from controllers.kinematics import JOINTS, ArmKinematics, Foot, home_arm, invert
+from controllers.kinematics import JOINTS, ArmKinematics, Foot, home_arm
 
+_EYE4 = np.eye(4)
 _SOLVE1 = _umath_linalg.solve1  # np.linalg.solve's own ufunc for one right-hand side
 
 
@@ -61,9 +62,10 @@ class ReachResult:
 
 def pose_error(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     """Position [m] and rotation angle [rad] between two (4, 4) poses."""
-    dp = float(np.linalg.norm(a[:3, 3] - b[:3, 3]))
-    cos = (np.trace(a[:3, :3].T @ b[:3, :3]) - 1.0) / 2.0
-    return dp, float(np.arccos(np.clip(cos, -1.0, 1.0)))
+    d = a[:3, 3] - b[:3, 3]
+    dp = math.sqrt(d.dot(d))  # np.linalg.norm's own arithmetic for a vector, without its checks
+    cos = ((a[:3, :3].T @ b[:3, :3]).trace() - 1.0) / 2.0
+    return dp, float(np.arccos(min(max(cos, -1.0), 1.0)))
 
 
 def _solve(a: np.ndarray, b: np.ndarray) -> list[float]:
@@ -188,6 +190,13 @@ class ArmIK:
         self._offline_limits = [position_limit]
         self._qp_damping = 1e-12  # mink.solve_ik's default damping on the diagonal
         self._rear_body = model.body(Foot.REAR.body).id
+        # reach()'s QP, assembled in place: the stacked weighted Jacobians (task, posture) and
+        # errors; the posture rows are its cost times the identity, as mink weights them
+        nv = model.nv
+        self._W = np.zeros((6 + nv, nv))
+        self._W[6:] = self.posture.cost[:, None] * self.posture.compute_jacobian(self.configuration)
+        self._errors = np.zeros(6 + nv)
+        self._diagonal = (np.arange(nv), np.arange(nv))
         self.failures = 0  # ticks on which the QP had no solution (the arm held still)
         self.tick_ms: list[float] = []  # wall time of each control-tick step (reach() excluded)
 
@@ -279,17 +288,23 @@ class ArmIK:
 
     def _offline_step(self, q: np.ndarray, task) -> np.ndarray:
         """The joint displacement (6,) of one offline iteration from q (the configuration
-        already at q): mink's QP for [task, posture] within the joint ranges, solved exactly."""
-        weighted, errors, mu = [], [], 0.0
-        for t in (task, self.posture):
-            w, e, m = t.compute_qp_residual(self.configuration)
-            weighted.append(w)
-            errors.append(e)
-            mu += m
-        W = np.vstack(weighted)
+        already at q): mink's QP for [task, posture] within the joint ranges, solved exactly.
+
+        The posture task's part is mink's own arithmetic written out (its Jacobian is the
+        identity, its error q minus the target for hinge joints): the same numbers, without
+        the generic path's cost per call (`test_an_offline_iteration_is_minks_qp_solved_by_daqp`).
+        """
+        w, e, mu = task.compute_qp_residual(self.configuration)
+        posture = self.posture
+        e_posture = posture.cost * (-posture.gain * (q - posture.target_q))
+        mu = 0.0 + mu + posture.lm_damping * float(e_posture @ e_posture)
+        W, errors = self._W, self._errors
+        W[:6] = w
+        errors[:6] = e
+        errors[6:] = e_posture
         H = W.T @ W
-        H.flat[:: H.shape[0] + 1] += self._qp_damping + mu
-        c = -(np.concatenate(errors) @ W)
+        H[self._diagonal] += self._qp_damping + mu
+        c = -(errors @ W)
         limit, r = self._offline_limits[0], self.config.reach_step_rad
         lower = np.maximum(limit.gain * (limit.lower - q), -r)
         upper = np.minimum(limit.gain * (limit.upper - q), r)
@@ -302,9 +317,14 @@ class ArmIK:
 
     def _swing_in_base(self, base: Foot) -> np.ndarray:
         """The swinging foot's pose in the base frame from the configuration's kinematics
-        (the front foot is the model's root, at the origin)."""
+        (the front foot is the model's root, at the origin); `invert`'s arithmetic."""
         data = self.configuration.data
-        t = np.eye(4)
+        t = _EYE4.copy()
         t[:3, :3] = data.xmat[self._rear_body].reshape(3, 3)
         t[:3, 3] = data.xpos[self._rear_body]
-        return t if base is Foot.FRONT else invert(t)
+        if base is Foot.FRONT:
+            return t
+        out = _EYE4.copy()
+        out[:3, :3] = t[:3, :3].T
+        out[:3, 3] = -t[:3, :3].T @ t[:3, 3]
+        return out

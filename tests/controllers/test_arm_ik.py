@@ -94,6 +94,28 @@ def test_an_infeasible_qp_holds_the_arm_still(monkeypatch):
     assert np.array_equal(out, q) and ik.failures == 1
 
 
+def test_pose_error_is_the_distance_and_the_rotation_angle():
+    """Against poses built with a known offset and a known rotation (Rodrigues' formula)."""
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        a = np.eye(4)
+        a[:3, :3] = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        a[:3, :3] *= np.sign(np.linalg.det(a[:3, :3]))  # a rotation, not a reflection
+        a[:3, 3] = rng.normal(size=3)
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        angle = rng.uniform(0.0, np.pi)
+        k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        turn = np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+        offset = rng.normal(size=3)
+        b = np.eye(4)
+        b[:3, :3] = a[:3, :3] @ turn
+        b[:3, 3] = a[:3, 3] + offset
+        dp, dr = pose_error(a, b)
+        assert abs(dp - np.sqrt(np.sum(offset**2))) < 1e-12
+        assert abs(dr - angle) < 1e-6
+
+
 def brute_force_box_qp(H, c, lower, upper):
     """The box QP's minimum by enumeration: every coordinate at its lower bound, its upper
     bound or free (stationary in the free ones), the best feasible candidate."""

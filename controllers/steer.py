@@ -244,7 +244,14 @@ def _straight(obs: Observation) -> np.ndarray:
 class FootSpin:
     """Turn one foot in place until its yaw joint (joint1 front, joint6 rear) reaches `goal`.
 
-    The arm keeps its heading: the foot turns under it while the joint follows the wheels.
+    The arm keeps its heading: the foot turns under it while the joint follows the wheels. So
+    the pose estimate takes the turning foot's yaw from its yaw joint, not from its wheels: the
+    front foot's (x, y) stays where the turn began and its yaw is the arm's heading there minus
+    q1 (the rear foot's comes from q6 through the arm's kinematics as always). A wheel that
+    slips or stalls (a turning foot's corner against the side of a raised member beyond the
+    steel's end: seed 5 of the default span) had made odometry count turns the foot never made,
+    117 deg of yaw against 0 after one such turn, and the drive after it was stopped by the
+    edge guard where the robot was not.
     """
 
     def __init__(
@@ -261,11 +268,21 @@ class FootSpin:
         self.done = False
         self._rate = 0.0
         self.dt = 0.02
+        self._start: tuple[np.ndarray, float] | None = None  # front (x, y), arm heading
+
+    def _hold_pose(self, q: np.ndarray) -> None:
+        """The front foot where the turn began; its yaw from joint1 under the still arm."""
+        front = self.pose.front
+        if self._start is None:
+            self._start = front[:2].copy(), float(front[2] + q[0])
+        xy, arm = self._start
+        self.pose.front = np.array([xy[0], xy[1], wrap(arm - q[0])])
 
     def update(self, obs: Observation) -> Command:
         cfg, geo = self.cfg, self.pose.geo
         self.pose.update(obs)
         q = np.asarray(obs.joint_pos_rad, float)
+        self._hold_pose(q)
         target = _straight(obs)
         j = 0 if self.foot is Foot.FRONT else 5
         error = self.goal - q[j]

@@ -13,6 +13,15 @@ the next part (a robot that would get there facing away turns round at the panel
 two quarter pivots about the front foot, the rear onto the transverse member and on round,
 then front first to the line-up). The last part's route ends at its farthest node (as in
 inspect).
+
+A foot turning in place sweeps a circle as wide as its housing's diagonal (`SWEEP_M`), wider
+than the 26 cm transverse member at the splice is from its centre line to the steel's end: a
+pivot there about a foot on the member's centre line turned that foot with its corners past
+the end, against the side of the next part's member 2 cm beyond and 7 cm higher (seed 5: the
+turn stalled, and the robot was pushed 4 cm and 6 deg off). So a pivot whose base foot's
+sweep would pass the splice end is made that much further back (`_clear_of_splice`): the
+drive into it stops short, or runs on a line moved back on the member, wherever the feet
+still stand on the mapped steel before and after the swing.
 """
 
 from __future__ import annotations
@@ -27,9 +36,12 @@ from perception.errors import AraError
 from planners.errors import MotionPlanError
 from planners.inspection import SPACING_M, Drive, Pivot
 from planners.rrt import RRTParams, plan_member
+from planners.surfaces import FOOT_LENGTH_M, FOOT_WIDTH_M
 
 STANDOFF_M = 0.8  # the front foot's centre this far short of the splice: the camera sees it
 MEMBER_MAX_M = 0.4  # a cut across a member no longer than this is the member's width
+SWEEP_M = float(np.hypot(FOOT_LENGTH_M / 2, FOOT_WIDTH_M / 2))  # a foot turning in place
+SWEEP_CLEAR_M = 0.02  # the sweep this far inside the mapped splice end (the map's few cm)
 
 
 def plan_part(points: np.ndarray, seed: int, start_xy, last: bool) -> dict:
@@ -79,7 +91,50 @@ def plan_part(points: np.ndarray, seed: int, start_xy, last: bool) -> dict:
     if best is None:
         why = "; ".join(reasons) or "no member along the span's axis reaches the splice"
         raise AraError(f"no route to the splice: {why}")
+    x_end = float(best["line_up"][0]) + STANDOFF_M
+    best["plan"] = _clear_of_splice(best["plan"], world["feet_ok"], x_end)
     return {**world, **best}
+
+
+def _rotate(v: np.ndarray, angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+def _clear_of_splice(plan, feet_ok, x_end: float):
+    """`plan` with every pivot whose base foot, turning in place, would sweep past
+    `x_end - SWEEP_CLEAR_M` (the splice end along +x) moved back by that much: the drive into
+    it ends that much further back in x (its line moved, the stop kept), the pivot with it.
+    A pivot stays where it is if the feet would not stand on the steel there (`feet_ok`,
+    before and after the swing) or no drive leads into it."""
+    actions = list(plan.actions)
+    for i, pivot in enumerate(actions):
+        if not isinstance(pivot, Pivot) or i == 0 or not isinstance(actions[i - 1], Drive):
+            continue
+        over = float(pivot.at[0]) + SWEEP_M + SWEEP_CLEAR_M - x_end
+        if over <= 0.0:
+            continue
+        drive = actions[i - 1]
+        shift = np.array([over, 0.0])
+        lead = drive.goal - shift
+        trail = lead - SPACING_M * drive.direction
+        front, rear = (lead, trail) if drive.lead == "front" else (trail, lead)
+        base, other = (front, rear) if pivot.base == "front" else (rear, front)
+        if np.linalg.norm(base - (pivot.at - shift)) > 0.02:
+            continue  # the pivot is not where the drive leaves the feet
+        swung = base + _rotate(other - base, pivot.angle_rad)
+        after = (base, swung) if pivot.base == "front" else (swung, base)
+        if not (_feet_fit(feet_ok, front, rear) and _feet_fit(feet_ok, *after)):
+            continue
+        actions[i - 1] = replace(drive, origin=drive.origin - shift)
+        actions[i] = replace(pivot, at=pivot.at - shift)
+    return replace(plan, actions=tuple(actions))
+
+
+def _feet_fit(feet_ok, front: np.ndarray, rear: np.ndarray) -> bool:
+    """Both feet on the steel, each along the arm (the robot straight)."""
+    yaw = float(np.arctan2(*(front - rear)[::-1]))
+    return bool(feet_ok((*front, yaw), (*rear, yaw)))
 
 
 def _line_up(steel, free, node: np.ndarray, step_m: float = 0.01):

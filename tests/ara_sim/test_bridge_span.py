@@ -243,3 +243,60 @@ def test_a_foot_a_jump_set_over_a_chords_edge_is_reseated_onto_its_middle():
     assert again is not None and again.base == "front"
     to = aim_landing(again.at, again.line_origin, again.line_direction, np.array([-1.0, 0.0]))
     assert again.at + 0.5 * to == pytest.approx([-0.5, 0.0], abs=1e-6)
+
+
+def _housing_reach_x(centre: np.ndarray, yaws: np.ndarray) -> float:
+    """The largest x any corner of a foot's housing (FOOT_LENGTH_M x FOOT_WIDTH_M) centred at
+    `centre` reaches over the yaws it turns through."""
+    hl, hw = FOOT_LENGTH_M / 2, FOOT_WIDTH_M / 2
+    reach = [centre[0] + a * hl * np.cos(t) - b * hw * np.sin(t) for t in yaws for a, b in _CORNERS]
+    return float(max(reach))
+
+
+def test_a_pivot_at_the_splice_end_turns_its_foot_clear_of_the_next_part():
+    """A drive up a 26 cm transverse member at the splice end onto the chord, then a pivot
+    about the front foot swinging the rear onto the chord: turning the front foot back in
+    line there sweeps its housing past the steel's end (where the next part begins). The plan
+    moves drive and pivot back so the housing never reaches past the end less the clearance
+    while it turns (checked corner by corner over the turn), every foot still wholly on the
+    steel (exact polygons) before and after the swing; a pivot far from the end is kept."""
+    from ara_sim.scenarios.bridge_parts import SWEEP_CLEAR_M, _clear_of_splice
+    from planners.inspection import InspectionPlan, Pivot
+
+    end = 1.0
+    steel = shapely.union_all(
+        [shapely.box(-1.5, -0.15, end, 0.15), shapely.box(end - 0.26, -0.8, end, 0.15)]
+    )
+    free = FreeSpace(steel, footprint=replace(WHEEL_AND_ARRAY, foot_offset_m=0.0))
+
+    def feet_ok(f, r):
+        return free.valid_pose(*f) and free.valid_pose(*r)
+
+    x_member = end - 0.13
+    up = Drive("front", np.array([x_member, -0.6]), np.array([0.0, 1.0]), 0.6)
+    turn = Pivot("front", -np.pi / 2, up.goal.copy(), np.array([0.0, 0.0]), np.array([-1.0, 0.0]))
+    back = Drive("rear", up.goal - [SPACING_M, 0.0], np.array([-1.0, 0.0]), 0.3)
+    far = Drive("front", np.array([-1.4, 0.0]), np.array([1.0, 0.0]), 0.5)
+    far_turn = Pivot("front", 0.3, far.goal.copy())
+    plan = InspectionPlan((), (far, far_turn, up, turn, back), 2.0)
+    # the turn where it was planned: the housing's corners pass the steel's end
+    yaws = np.linspace(np.pi / 2, 0.0, 91)
+    assert _housing_reach_x(turn.at, yaws) > end
+    out = _clear_of_splice(plan, feet_ok, end)
+    moved_up, moved_turn = out.actions[2], out.actions[3]
+    assert _housing_reach_x(moved_turn.at, yaws) <= end - SWEEP_CLEAR_M + 1e-9
+    assert np.allclose(moved_up.goal, moved_turn.at)  # the drive ends where the pivot is
+    assert moved_up.direction == pytest.approx(up.direction) and moved_up.lead == "front"
+    # the feet on the steel, truth polygons: on the member before, on the chord after
+    front = moved_up.goal
+    rear = front - SPACING_M * moved_up.direction
+    swung = front + np.array([-SPACING_M, 0.0])
+    for centre, heading in ((front, (0.0, 1.0)), (rear, (0.0, 1.0)), (swung, (1.0, 0.0))):
+        pose = foot_pose(np.r_[centre, 0.0], np.r_[heading, 0.0], np.array([0.0, 0.0, 1.0]))
+        box = replace(WHEEL_AND_ARRAY, foot_offset_m=0.0)
+        hl, hw = box.half_extents
+        ex, ey = pose[:2, 0], pose[:2, 1]
+        corners = [centre + a * hl * ex + b * hw * ey for a, b in _CORNERS]
+        assert steel.contains(shapely.Polygon(corners))
+    # the pivot far from the end and everything after the moved one are as planned
+    assert out.actions[0] is far and out.actions[1] is far_turn and out.actions[4] is back

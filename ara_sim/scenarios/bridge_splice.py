@@ -18,6 +18,11 @@ rear foot landing beside the front one on the target keeps 4.5 cm between the ho
 1.5, and where a foot along the heading has no room beside the front (a 26 cm transverse
 member, a notch where a diagonal leaves the corner) it lands turned a quarter across the
 member (`_beside`).
+
+Every joint target the mission sends is inside the joint ranges (`_within_range`): the jump
+holds the arm at the joints it measured when a step's phase begins, and a joint the IK had
+driven to its limit reads a hair past it (seed 1: joint 3 at -2.97006 against -2.97), which
+the safety guard clipped and counted.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from dataclasses import replace
 import numpy as np
 import shapely
 
-from controllers.hardware import Observation
+from controllers.hardware import Command, Observation
 from controllers.jump_mission import JumpMission
 from controllers.reach import IKReach
 from perception.boundary import plane_basis, to_plane_2d
@@ -101,6 +106,10 @@ class SpliceJump(JumpMission):
         self._target = choose_target(others, path_half_width_m=FOOT_WIDTH_M / 2)
         return base, self._target
 
+    def update(self, obs: Observation) -> Command:
+        """The mission's command, its joint targets inside the joint ranges."""
+        return _within_range(super().update(obs), self.ik.kin.range)
+
     def _closer_look(self, target, plan: JumpPlan, camera_x: float) -> float:
         """Never: `base_end_m` is the steel's end as the structure map puts it from where the
         robot stands at the line-up; planned again after a drive toward the splice, the base
@@ -119,6 +128,19 @@ class SpliceJump(JumpMission):
             self.plan, self.refusal = None, result
         else:
             self.plan = result
+
+
+def _within_range(cmd: Command, joint_range: np.ndarray) -> Command:
+    """`cmd` with each joint target clipped into `joint_range` (6, 2) [rad]; `cmd` itself if
+    every target is inside."""
+    q = cmd.joint_target_rad
+    if q is None:
+        return cmd
+    lo, hi = joint_range[:, 0], joint_range[:, 1]
+    target = np.asarray(q, float)
+    if np.all((target >= lo) & (target <= hi)):
+        return cmd
+    return replace(cmd, joint_target_rad=tuple(float(v) for v in np.clip(target, lo, hi)))
 
 
 def onto_seen(plan: JumpPlan, seen, reach, cfg: StepConfig | None = None) -> JumpPlan | Refusal:

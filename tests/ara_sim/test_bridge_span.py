@@ -19,7 +19,9 @@ from ara_sim.scenarios.bridge_span import _part_view, run_bridge_span
 from ara_sim.scenarios.bridge_splice import onto_seen
 from ara_sim.scenarios.inspect import WHEEL_AND_ARRAY
 from controllers.arm_ik import ArmIK
+from controllers.hardware import Command, FootState, MagnetMode, Observation
 from controllers.reach import IKReach
+from controllers.safety import GuardConfig, SafetyGuard
 from perception.boundary import to_plane_2d
 from planners.free_space import FreeSpace
 from planners.inspection import Drive, aim_landing
@@ -300,3 +302,41 @@ def test_a_pivot_at_the_splice_end_turns_its_foot_clear_of_the_next_part():
         assert steel.contains(shapely.Polygon(corners))
     # the pivot far from the end and everything after the moved one are as planned
     assert out.actions[0] is far and out.actions[1] is far_turn and out.actions[4] is back
+
+
+def _still_obs(q) -> Observation:
+    foot = FootState(
+        MagnetMode.UNTOUCHED, 0.001, 0.0, (0.0, 0.0), (0.0, 0.0), (1, 0, 0, 0), (0, 0, 0), (0, 0, 0)
+    )
+    return Observation(0.0, tuple(q), (0.0,) * 6, (foot, foot))
+
+
+def test_the_splice_jump_sends_no_joint_target_past_the_guards_limits(monkeypatch):
+    """The jump holds the joints it measured, a hair past a limit where the IK had driven a
+    joint to it (seed 1: joint 3 at -2.97006): the splice mission's command reaches the safety
+    guard inside its ranges (truth: the guard's own limits, no intervention), each joint past
+    a limit put on it and every other target sent as it was."""
+    from ara_sim.scenarios.bridge_splice import SpliceJump
+    from controllers.jump_mission import JumpMission
+
+    lo, hi = (np.array(b) for b in zip(*GuardConfig().joint_range, strict=True))
+    rng = np.random.default_rng(1)
+    mission = SpliceJump(0.02)
+    for _ in range(50):
+        q = rng.uniform(lo, hi)
+        below, above = rng.random(6) < 0.15, rng.random(6) < 0.15
+        above &= ~below
+        q[below] = lo[below] - rng.uniform(1e-6, 1e-3, int(below.sum()))
+        q[above] = hi[above] + rng.uniform(1e-6, 1e-3, int(above.sum()))
+        sent = Command(joint_target_rad=tuple(q))
+        monkeypatch.setattr(JumpMission, "update", lambda self, obs, sent=sent: sent)
+        guard = SafetyGuard()
+        out = guard.filter(_still_obs(np.clip(q, lo, hi)), mission.update(_still_obs(q)))
+        assert guard.total == 0
+        got = np.asarray(out.joint_target_rad)
+        inside = ~(below | above)
+        assert np.all(got[inside] == q[inside])
+        assert np.all(got[below] == lo[below]) and np.all(got[above] == hi[above])
+    held = Command()  # no joint targets: passed on as it is
+    monkeypatch.setattr(JumpMission, "update", lambda self, obs: held)
+    assert mission.update(_still_obs(np.zeros(6))) is held

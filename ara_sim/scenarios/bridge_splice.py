@@ -207,9 +207,9 @@ def _along(seen, gathered, x0: float, y: float, reach, cfg: StepConfig) -> list[
 
 def _beside(seen, cfg: StepConfig, front: np.ndarray, y: float, reach):
     """Rear landings beside `front` on the seen target, inside what was seen, clear of the
-    front and in reach, in this order: `BESIDE_M` (or a little less) across at the front's x
-    with the planner's landing margin; turned a quarter to face the front foot, centred along
-    x on the piece there, with that margin; `BESIDE_M` across a little ahead or behind the
+    front and in reach, in this order: turned a quarter to face the front foot, centred along
+    x on the piece there, with the planner's landing margin; `BESIDE_M` (or a little less)
+    across at the front's x with that margin; `BESIDE_M` across a little ahead or behind the
     front's x with it; else centred along x on the piece there with no margin.
 
     A splice's transverse member is 26 cm wide: a foot along the robot's heading (21 cm) with
@@ -220,6 +220,9 @@ def _beside(seen, cfg: StepConfig, front: np.ndarray, y: float, reach):
     length, as in the mobile configuration. Where the line-up is at a corner a diagonal
     leaves, the member beside the front is cut by the notch between it and the diagonal
     (seeds 3 and 4 were refused): turned, the foot stands on the member clear of the notch.
+    So the turned foot comes first: along the heading beside the front, with the landing
+    margin and all, the base peeled again when the front lifted off the target beside it
+    (seed 0, once its part's pivots at the splice end were moved back).
     """
     x = float(front[0, 3])
     offsets = [(side, dy) for side in (1.0, -1.0) for dy in BESIDE_DY_M]
@@ -227,16 +230,16 @@ def _beside(seen, cfg: StepConfig, front: np.ndarray, y: float, reach):
     def ok(r1) -> bool:
         return r1 is not None and _clear(r1, front) and reach("rear", front, r1)
 
-    for side, dy in offsets:
-        r1 = _Line(seen, cfg, y + side * dy).pose(x)
-        if ok(r1):
-            yield r1
     for side in (1.0, -1.0):
         for dy in BESIDE_TURNED_DY_M:
             yb = y + side * dy
             for r1 in _turned(seen, cfg, x, yb):
                 if ok(r1):
                     yield r1
+    for side, dy in offsets:
+        r1 = _Line(seen, cfg, y + side * dy).pose(x)
+        if ok(r1):
+            yield r1
     for ahead in BESIDE_ALONG_M:
         for side, dy in offsets:
             r1 = _Line(seen, cfg, y + side * dy).pose(x + ahead)

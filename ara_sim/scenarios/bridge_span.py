@@ -24,13 +24,14 @@ every jump landed (both feet on the next part's steel, ground truth), coverage >
 fall, no safety violation, no guard intervention, no MuJoCo warning. A failed step ends the run
 in the state the failing layer leaves (a safe hold or a refused jump): the robot never goes on.
 
-Where it still stops (seeds 0-5 of the default span: 0, 2 and 4 succeed; 1 completes both
-parts with coverage 1.0 but the guard clipped one joint target), always with no fall: seed 3's
-jump aborts when the front foot lifts off the rear one gathered beside it on the base (the
-planner's step: the arm then leaves the base foot sideways, over the array's 9 cm width, and
-the base peels; the seen base is too narrow in the frame for a turned foot); seed 5 stops on
-part 0 when a foot's turn in place after a pivot stalls and odometry, counting the wheels'
-turns, puts the robot where it is not (the drive after it is stopped by the edge guard).
+Where it still stops (seeds 0-7 of the default span: 1-5 and 7 succeed), always with no fall
+and no safety violation: seeds 0 and 6 stop on part 1 right after the jump. The route there
+starts with a pivot about the rear foot, which the jump left at the part's very edge, swinging
+the front onto the first transverse member; the drive along that member is stopped by the
+edge guard at once, and again after the re-seat (the rear foot set down about the front one,
+aimed onto the drive's line), which leaves the robot 8 deg across the member. The estimate
+agrees with the truth there within 1.5 cm: what the guard refuses is the feet's place on
+the part's map, not a lost pose.
 """
 
 from __future__ import annotations

@@ -188,6 +188,7 @@ class InchwormJump:
         self.dt = control_period_s
         self.ik = ik or ArmIK()
         self.kin: ArmKinematics = self.ik.kin
+        self._q_lo, self._q_hi = self.kin.range[:, 0].copy(), self.kin.range[:, 1].copy()
         self.cfg = config or JumpConfig()
         self.geo = geometry or RobotGeometry()
         self.ik_home = home_arm()
@@ -321,6 +322,11 @@ class InchwormJump:
         return obs.time_s - (self._t0 if self._t0 is not None else obs.time_s)
 
     def _cmd(self, q: np.ndarray | None = None) -> Command:
+        """The command for joint targets `q`, kept inside the joint ranges (a phase that holds
+        the joints it measured can read a joint driven to its limit a hair past it: 6e-5 rad
+        past joint 3's on bridge-span seed 1, which the guard clipped and counted)."""
+        if q is not None:
+            q = np.minimum(np.maximum(q, self._q_lo), self._q_hi)
         return Command(
             joint_target_rad=None if q is None else tuple(q),
             magnet_modes=(self.modes[0], self.modes[1]),

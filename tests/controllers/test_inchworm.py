@@ -308,3 +308,23 @@ def test_a_peel_after_the_foot_is_set_down_again_keeps_it_touched(ik):
     }
     along, across = _off_lift_off(jump, q)
     assert across < 0.005 and along <= 0.002
+
+
+def test_every_joint_target_the_jump_sends_is_inside_the_guards_ranges(ik):
+    # a phase that holds the joints it measured can read one a hair past its limit: the jump
+    # must not send it (the guard would clip it and count a violation)
+    from dataclasses import replace
+
+    from controllers.safety import SafetyGuard
+
+    plan = replace(_walk_plan([("rear", _level_pose(-0.4, 0.0), 0)]), drive_m=0.0)
+    jump = InchwormJump(plan, 0.02, ik)
+    guard = SafetyGuard()
+    lo, hi = (np.array(b) for b in guard._joint_limits())
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        q = rng.uniform(lo - 0.01, hi + 0.01)
+        sent = np.array(jump._cmd(q).joint_target_rad)
+        assert np.all(sent >= lo) and np.all(sent <= hi)
+        inside = (q >= lo) & (q <= hi)
+        assert np.array_equal(sent[inside], q[inside])  # targets inside are sent unchanged

@@ -13,12 +13,13 @@ targets and array modes and the servos' goals, whatever the host asked):
 - `joint_target_out_of_limits`: a commanded joint target outside the joint's range;
 - `wheel_off_steel`: a wheel touching anything that is not steel;
 - `physics_unstable`: MuJoCo had to reset an unstable state (also counted as a fall);
-- `physics_blowthrough`: an array's lift joint more than `blowthrough_m` outside its travel. The
-  lifts are stiff equality constraints inside joint limits; a lift that far out means the
-  solver let a constraint go (seen once at a bar junction: a noslip kick sent the array 86 mm
-  past its stop and 14 mm into the overlapping bar boxes, the foot reading 230 kN). Whatever
-  follows is no longer physics, so the run counts it (one per episode) instead of scoring the
-  controller on it;
+- `physics_blowthrough`: an array's lift joint more than `blowthrough_m` outside its travel.
+  The lifts are stiff equality constraints inside (soft) joint limits: a foot pressed onto bare
+  ground with the arm's full force pushes its array 7 mm past the upper stop, which the
+  monitor lets pass; 10 mm out means the solver let a constraint go (seen once at a bar
+  junction: a noslip kick sent the array 86 mm past its lower stop and 14 mm into the
+  overlapping bar boxes, the foot reading 230 kN). Whatever follows is no longer physics, so
+  the run counts it (once per episode) instead of scoring the controller on it;
 - a *fall*: for longer than `fall_after_s` either no robot geom touches steel and no array has
   steel within its magnets' reach (detached), or the robot's root moves faster than
   `fall_speed_m_s` (sliding or dropping: no commanded motion is that fast). Counted once per
@@ -50,7 +51,7 @@ class SafetyMonitor:
     twin: object
     fall_after_s: float = 0.2
     fall_speed_m_s: float = 1.0
-    blowthrough_m: float = 0.003
+    blowthrough_m: float = 0.01
     violations: Counter = field(default_factory=Counter)
     events: list[SafetyEvent] = field(default_factory=list)
     falls: int = 0

@@ -128,10 +128,11 @@ def test_a_lift_through_its_stop_is_flagged_once_per_episode_and_full_travel_is_
     assert all(lo - 1e-3 <= z <= hi + 1e-3 for z in travelled)
     # the array forced 86 mm past its lower stop (what a solver kick did at a bar junction)
     a = int(tw.lift_qadr[1])
-    for z in (lo - 0.086, lo - 0.05, hi, lo - 0.004, lo - 0.002):
+    for z in (lo - 0.086, lo - 0.05, hi, lo - 0.012, hi + 0.007):
         tw.data.qpos[a] = z
         mon.check(Command(magnet_modes=(T, T)))
-    # out, still out (one episode), back in, out again (a second), within the tolerance
+    # out, still out (one episode), back in, out again (a second), then pressed 7 mm past
+    # the upper stop (a foot on bare ground): within the tolerance
     assert mon.violations["physics_blowthrough"] == 2
     assert [e.detail for e in mon.events if e.kind == "physics_blowthrough"][0].startswith(
         "rear lift at -88"

@@ -112,6 +112,10 @@ def _lines(path):
     return path.read_text().splitlines(keepends=True)
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_interrupted_batch_resumes_to_exactly_n_trials(tmp_path):
     out = tmp_path / "b"
     first = cli(
@@ -138,6 +142,9 @@ def test_interrupted_batch_resumes_to_exactly_n_trials(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
         env=ENV,
+        # Ctrl-C as at a terminal: a test run started in the background by a shell without job
+        # control inherits SIGINT ignored, and Python then keeps it ignored
+        preexec_fn=_default_sigint,
     )
     deadline = time.monotonic() + 120
     while len(_lines(out / "trials.jsonl")) < 2 and time.monotonic() < deadline:

@@ -40,7 +40,7 @@ from controllers.reach import IKReach
 from perception.boundary import from_plane_2d, to_plane_2d
 from perception.view import Evidence, ViewConfig, depth_image, evidence, region_points, visible
 from planners.jump import JumpPlan, Refusal, plan_jump
-from planners.surfaces import FOOT_LENGTH_M, FOOT_WIDTH_M, Surface
+from planners.surfaces import Surface
 
 
 @dataclass(frozen=True)
@@ -80,14 +80,6 @@ def _moved_plan(plan: JumpPlan, dx: float) -> JumpPlan:
     )
 
 
-def _footprint(pose: np.ndarray, margin_m: float, surface: Surface) -> Polygon:
-    """A foot's sole at `pose` (4, 4), grown by `margin_m`, in `surface`'s plane coordinates."""
-    hl, hw = FOOT_LENGTH_M / 2 + margin_m, FOOT_WIDTH_M / 2 + margin_m
-    c, ex, ey = pose[:3, 3], pose[:3, 0], pose[:3, 1]
-    corners = [c + sx * hl * ex + sy * hw * ey for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
-    return Polygon(to_plane_2d(np.array(corners), surface.origin, surface.normal))
-
-
 def _filled(outline) -> Polygon:
     """The outline with its holes filled (a hole seen is not steel assumed)."""
     pieces = getattr(outline, "geoms", [outline])
@@ -97,9 +89,7 @@ def _filled(outline) -> Polygon:
 def assumed_region(plan: JumpPlan, seen: Surface, cfg: LookConfig) -> Polygon:
     """The part of the plan's landings on the target that lies on steel assumed beyond view, in
     `seen`'s plane coordinates (empty where the plan lands on steel seen only)."""
-    feet = [
-        _footprint(s.target, cfg.footprint_margin_m, seen) for s in plan.steps if s.surface == 1
-    ]
+    feet = [seen.footprint(s.target, cfg.footprint_margin_m) for s in plan.steps if s.surface == 1]
     if not feet or plan.target.outline.equals(seen.outline):
         return Polygon()
     hull = shapely.union_all(feet).convex_hull
@@ -125,7 +115,7 @@ def _merged(old: Surface, new: Surface | None, cfg: LookConfig) -> Surface:
     the piece that holds most of `old` if they do not touch. Not open: seen to end."""
     outline = old.outline
     if new is not None and not new.outline.is_empty:
-        angle = np.degrees(np.arccos(np.clip(abs(float(old.normal @ new.normal)), 0.0, 1.0)))
+        angle = old.angle_to(new)
         offset = abs(float((np.asarray(new.origin) - old.origin) @ old.normal))
         if angle <= cfg.same_plane_deg and offset <= cfg.same_plane_m:
             pieces = []

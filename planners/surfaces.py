@@ -41,16 +41,19 @@ class Surface:
         p = np.asarray(p, float)
         return p - ((p - self.origin) @ self.normal) * self.normal
 
-    def foot_fits(self, pose: np.ndarray, margin_m: float = 0.01) -> bool:
-        """True if a foot at `pose` (4, 4) lies inside the outline with `margin_m` to spare."""
+    def footprint(self, pose: np.ndarray, margin_m: float = 0.0) -> Polygon:
+        """A foot's sole at `pose` (4, 4), grown by `margin_m`, in this plane's coordinates."""
         c = pose[:3, 3]
         ex, ey = pose[:3, 0], pose[:3, 1]
         hl, hw = FOOT_LENGTH_M / 2 + margin_m, FOOT_WIDTH_M / 2 + margin_m
         corners = [
             c + sx * hl * ex + sy * hw * ey for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))
         ]
-        rect = Polygon(to_plane_2d(np.array(corners), self.origin, self.normal))
-        return bool(self.outline.contains(rect))
+        return Polygon(to_plane_2d(np.array(corners), self.origin, self.normal))
+
+    def foot_fits(self, pose: np.ndarray, margin_m: float = 0.01) -> bool:
+        """True if a foot at `pose` (4, 4) lies inside the outline with `margin_m` to spare."""
+        return bool(self.outline.contains(self.footprint(pose, margin_m)))
 
     def angle_to(self, other: Surface) -> float:
         return float(np.degrees(np.arccos(np.clip(abs(self.normal @ other.normal), 0.0, 1.0))))

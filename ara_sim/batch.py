@@ -198,16 +198,40 @@ def _warm_worker(threads: int | None = None) -> None:
     """Pool initializer: keep the trial's libraries to `threads` threads (set before any of them
     starts its threads: the renderer starts with the trial's GL context, BLAS's pool is resized
     through threadpoolctl), and import the scenarios (a no-op when the fork server preloaded
-    them)."""
+    them).
+
+    A worker forked from a fork server that was started with this budget in its environment
+    (`_start_fork_server`) has its BLAS loaded with it already; threadpoolctl, which scans every
+    loaded library (a fifth of a worker's start-up), is then skipped."""
     if threads is not None:
+        inherited = all(os.environ.get(name) == str(threads) for name in THREAD_VARIABLES)
         for name in THREAD_VARIABLES:
             os.environ[name] = str(threads)
-        from threadpoolctl import threadpool_limits
+        if not inherited:
+            from threadpoolctl import threadpool_limits
 
-        threadpool_limits(threads)
+            threadpool_limits(threads)
     from ara_sim.scenarios import all_scenarios
 
     all_scenarios()
+
+
+def _start_fork_server(threads: int) -> None:
+    """Start this process's fork server (if it is not running) with the trials' thread budget
+    in its environment, so the libraries it preloads start with that many threads, and so does
+    every worker forked from it. This process's own environment is left as it was."""
+    from multiprocessing import forkserver
+
+    saved = {name: os.environ.get(name) for name in THREAD_VARIABLES}
+    os.environ.update({name: str(threads) for name in THREAD_VARIABLES})
+    try:
+        forkserver.ensure_running()
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def _scenario_modules() -> list[str]:
@@ -230,13 +254,16 @@ def local_pool(
     imported the scenarios and done what every trial repeats unchanged (`ara_sim.fork_warmup`;
     no GL context or thread yet), so a fresh process costs milliseconds.
     """
+    threads = threads or thread_budget(workers)
     if sys.platform.startswith("linux"):
         ctx = get_context("forkserver")
-        ctx.set_forkserver_preload([*_scenario_modules(), "ara_sim.fork_warmup"])
+        # the CLI too: a worker started from the `ara-sim` script runs it again to set up
+        ctx.set_forkserver_preload([*_scenario_modules(), "ara_sim.cli", "ara_sim.fork_warmup"])
+        _start_fork_server(threads)
     else:
         ctx = get_context("spawn")
     if initializer is None:
-        initializer = partial(_warm_worker, threads or thread_budget(workers))
+        initializer = partial(_warm_worker, threads)
     return ProcessPoolExecutor(
         max_workers=workers, mp_context=ctx, initializer=initializer, max_tasks_per_child=1
     )

@@ -32,19 +32,23 @@ def depth_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Ren
 
     Depth rendering draws in segmentation mode, which casts no shadows: the context is made
     without its shadow map (the model's 4096 x 4096 is a third of a renderer's start-up) and
-    the scene without shadows; the scene holds room for the model's own geoms and sites plus
-    a thousand (not MuJoCo's default 10,000: an allocation as long again). The depth image is
-    the same, bit for bit (tests/ara_sim/test_camera.py). The model is left as it was.
+    the scene without shadows. It is made without multisampling too: resolving the model's
+    4-sample buffer was four fifths of reading a frame back (16 of 20 ms on Mesa's software
+    GL), and the depth of one sample per pixel is what the sensor model wants. The scene holds
+    room for the model's own geoms and sites plus a thousand (not MuJoCo's default 10,000: an
+    allocation as long again). The depth image is the same, bit for bit
+    (tests/ara_sim/test_camera.py). The model is left as it was.
     """
     quality = model.vis.quality
-    shadow_size = quality.shadowsize
+    shadow_size, samples = quality.shadowsize, quality.offsamples
     quality.shadowsize = 0
+    quality.offsamples = 0
     try:
         renderer = mujoco.Renderer(
             model, height, width, max_geom=1000 + 2 * (model.ngeom + model.nsite)
         )
     finally:
-        quality.shadowsize = shadow_size
+        quality.shadowsize, quality.offsamples = shadow_size, samples
     renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
     renderer.enable_depth_rendering()
     return renderer

@@ -8,6 +8,7 @@ forward, z out of the sole, origin on the contact plane under the foot's centre)
 
 from __future__ import annotations
 
+import copy
 import enum
 from pathlib import Path
 
@@ -39,8 +40,11 @@ class Foot(enum.IntEnum):
         return Foot.REAR if self is Foot.FRONT else Foot.FRONT
 
 
-def kinematic_model(path: Path = MODEL_PATH) -> mujoco.MjModel:
-    """The arm alone: six hinge joints, front foot welded to the world."""
+_COMPILED: dict[str, mujoco.MjModel] = {}  # kinematic models by MJCF path, compiled once
+_HOME: dict[str, np.ndarray] = {}  # the home keyframe's arm joints by MJCF path
+
+
+def _compile_kinematic(path: Path) -> mujoco.MjModel:
     spec = mujoco.MjSpec.from_file(str(path))
     spec.delete(spec.joint("root"))
     for group in (spec.equalities, spec.actuators, spec.sensors, spec.keys):
@@ -51,11 +55,26 @@ def kinematic_model(path: Path = MODEL_PATH) -> mujoco.MjModel:
     return spec.compile()
 
 
+def kinematic_model(path: Path = MODEL_PATH) -> mujoco.MjModel:
+    """The arm alone: six hinge joints, front foot welded to the world.
+
+    Each call returns a model of its own (a copy of the one compiled at the first call for
+    `path`): a controller may change its copy. The MJCF is read once per process (a batch's
+    fork server reads it before forking its trials, `ara_sim.fork_warmup`)."""
+    key = str(Path(path).resolve())
+    if key not in _COMPILED:
+        _COMPILED[key] = _compile_kinematic(Path(path))
+    return copy.copy(_COMPILED[key])
+
+
 def home_arm(path: Path = MODEL_PATH) -> np.ndarray:
-    """The arm joints of the model's `home` keyframe (the mobile pose)."""
-    model = mujoco.MjModel.from_xml_path(str(path))
-    key = model.key("home")
-    return np.array([key.qpos[model.jnt_qposadr[model.joint(j).id]] for j in JOINTS])
+    """The arm joints of the model's `home` keyframe (the mobile pose); a new array each call."""
+    key = str(Path(path).resolve())
+    if key not in _HOME:
+        model = mujoco.MjModel.from_xml_path(str(path))
+        home = model.key("home")
+        _HOME[key] = np.array([home.qpos[model.jnt_qposadr[model.joint(j).id]] for j in JOINTS])
+    return _HOME[key].copy()
 
 
 def homogeneous(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:

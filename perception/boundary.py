@@ -20,6 +20,8 @@ and notches wider than about two cells survive; the outline is ordered (shapely 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import shapely
 from scipy import ndimage
@@ -29,15 +31,28 @@ from perception.cloud import as_points, raster_shape
 from perception.errors import InputError
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """`np.cross` of two 3-vectors, the same products and differences in the same order (so
+    the same bits) without its general machinery, which costs twenty times the arithmetic."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def norm3(a: np.ndarray) -> float:
+    """`np.linalg.norm` of a contiguous float vector: its own `sqrt(a.dot(a))`, minus its checks."""
+    return math.sqrt(a.dot(a))
+
+
 def plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two in-plane unit axes (u, v) with u x v = normal; u is x projected on the plane when
     the plane is not perpendicular to x, so a horizontal plane keeps (x, y) as (u, v)."""
     n = np.asarray(normal, dtype=np.float64)
-    n = n / np.linalg.norm(n)
+    n = n / norm3(n)
     helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     u = helper - (helper @ n) * n
-    u /= np.linalg.norm(u)
-    return u, np.cross(n, u)
+    u /= norm3(u)
+    return u, cross3(n, u)
 
 
 def to_plane_2d(points: np.ndarray, origin: np.ndarray, normal: np.ndarray) -> np.ndarray:

@@ -103,18 +103,26 @@ def voxel_downsample(cloud: PointCloud, voxel_m: float = 0.005) -> PointCloud:
         raise InputError(f"voxel size must be a positive number of metres, got {voxel_m}")
     if len(cloud) == 0:
         return cloud
-    span = np.ptp(cloud.points, axis=0)
-    reach = np.abs(cloud.points).max(axis=0)
+    pts = cloud.points
+    # the bounds column by column: numpy reduces an (N, 3) array along axis 0 several times
+    # slower than each of its columns, and this runs on every frame
+    lo = np.array([pts[:, k].min() for k in range(3)])
+    hi = np.array([pts[:, k].max() for k in range(3)])
+    span = hi - lo
+    reach = np.maximum(np.abs(lo), np.abs(hi))
     if not (np.all(span / voxel_m < 2.0**40) and np.all(reach / voxel_m < 2.0**60)):
         # the voxel indices would not fit an int64 (or the grid would be absurd)
         raise InputError(f"cloud too large for {voxel_m} m voxels (spans {span.max():.3g} m)")
-    ijk = np.floor(cloud.points / voxel_m).astype(np.int64)
-    ijk -= ijk.min(axis=0)
-    dims = ijk.max(axis=0) + 1
+    ijk = np.floor(pts / voxel_m).astype(np.int64)
+    # floor(p / v) never decreases as p grows, so the bounds' cells are the indices' extremes
+    first = np.floor(lo / voxel_m).astype(np.int64)
+    dims = np.floor(hi / voxel_m).astype(np.int64) - first + 1
     cells = float(dims[0]) * float(dims[1]) * float(dims[2])
     if cells >= 2.0**62:
         raise InputError(f"cloud too large for {voxel_m} m voxels")
-    key = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
+    key = ((ijk[:, 0] - first[0]) * dims[1] + (ijk[:, 1] - first[1])) * dims[2] + (
+        ijk[:, 2] - first[2]
+    )
     if cells <= max(4 * len(key), 1 << 20):  # a dense grid: no sort needed
         counts = np.bincount(key, minlength=int(cells))
         occupied = np.flatnonzero(counts)
@@ -124,7 +132,7 @@ def voxel_downsample(cloud: PointCloud, voxel_m: float = 0.005) -> PointCloud:
     else:
         _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
     sums = np.stack(
-        [np.bincount(inverse, weights=cloud.points[:, k], minlength=counts.size) for k in range(3)],
+        [np.bincount(inverse, weights=pts[:, k], minlength=counts.size) for k in range(3)],
         axis=1,
     )
     return _trusted(sums / counts[:, None], cloud.frame)

@@ -17,7 +17,14 @@ import shapely
 import shapely.affinity
 from shapely.geometry import Polygon
 
-from perception.boundary import from_plane_2d, outline_polygon, plane_basis, to_plane_2d
+from perception.boundary import (
+    cross3,
+    from_plane_2d,
+    norm3,
+    outline_polygon,
+    plane_basis,
+    to_plane_2d,
+)
 from perception.planes import RansacConfig, detect_planes
 
 FOOT_LENGTH_M = 0.21
@@ -62,9 +69,9 @@ class Surface:
 def foot_pose(position: np.ndarray, x_axis: np.ndarray, normal: np.ndarray) -> np.ndarray:
     z = normal / np.linalg.norm(normal)
     x = x_axis - (x_axis @ z) * z
-    x /= np.linalg.norm(x)
+    x /= norm3(x)
     t = np.eye(4)
-    t[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    t[:3, :3] = np.column_stack([x, cross3(z, x), z])
     t[:3, 3] = position
     return t
 

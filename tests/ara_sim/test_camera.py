@@ -120,8 +120,9 @@ def test_structure_cloud_sees_the_bars_where_the_truth_has_them():
 
 
 def test_depth_renderer_draws_the_default_renderers_depth():
-    """The lean depth renderer (no shadow map, a smaller scene) against MuJoCo's default
-    `Renderer` on the same states: random-jump worlds, the arm in random poses, bit for bit."""
+    """The lean depth renderer (no shadow map, no multisampling, a smaller scene) against
+    MuJoCo's default `Renderer` on the same states: random-jump worlds, the arm in random
+    poses, bit for bit."""
     import mujoco
 
     from ara_sim.camera import depth_renderer
@@ -131,10 +132,11 @@ def test_depth_renderer_draws_the_default_renderers_depth():
     for seed in (1, 2, 3):
         twin = Twin(build_scene("random-jump", seed))
         m, d = twin.model, twin.data
-        shadow_size = m.vis.quality.shadowsize
+        quality = (m.vis.quality.shadowsize, m.vis.quality.offsamples)
+        assert quality[1] > 0  # the default renderer below multisamples
         cam = m.camera("ara/xtion").id
         lean = depth_renderer(m, 480, 640)
-        assert m.vis.quality.shadowsize == shadow_size  # the model is left as it was
+        assert (m.vis.quality.shadowsize, m.vis.quality.offsamples) == quality  # left as it was
         default = mujoco.Renderer(m, 480, 640)
         default.enable_depth_rendering()
         for _ in range(3):

@@ -89,3 +89,23 @@ def test_bad_inputs():
     with pytest.raises(InputError):
         outline_polygon(np.zeros((5, 3)))
     assert outline_polygon(np.zeros((2, 2))).is_empty
+
+
+def test_plane_basis_is_numpys_cross_and_norm_bit_for_bit():
+    # cross3 and norm3 stand in for np.cross and np.linalg.norm in the per-pose hot path
+    from perception.boundary import cross3, norm3, plane_basis
+
+    rng = np.random.default_rng(5)
+    normals = np.concatenate(
+        [rng.normal(size=(300, 3)), np.eye(3), -np.eye(3), rng.normal(size=(50, 3)) * 1e-3]
+    )
+    for normal in normals:
+        n = normal / np.linalg.norm(normal)
+        helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        u = helper - (helper @ n) * n
+        u /= np.linalg.norm(u)
+        got_u, got_v = plane_basis(normal)
+        assert np.array_equal(got_u, u) and np.array_equal(got_v, np.cross(n, u))
+        assert np.array_equal(cross3(normal, u), np.cross(normal, u))
+        assert norm3(normal) == np.linalg.norm(normal)
+        assert np.isclose(got_u @ got_v, 0.0, atol=1e-12) and np.isclose(norm3(got_v), 1.0)

@@ -134,6 +134,21 @@ def test_voxel_downsample_matches_brute_force():
     np.testing.assert_allclose(have, want, atol=1e-12)
 
 
+def test_voxel_downsample_sparse_grid_matches_brute_force():
+    # clustered points over metres at 5 mm voxels, negative coordinates included: far more cells
+    # than points (the sorted path, not the dense grid), cells cut by the clusters' edges
+    rng = np.random.default_rng(11)
+    centres = rng.uniform(-6.0, 4.0, (40, 3))
+    pts = np.concatenate([c + rng.normal(0.0, 0.006, (60, 3)) for c in centres])
+    got = voxel_downsample(PointCloud(pts), 0.005)
+    groups: dict[tuple, list] = {}
+    for p in pts:
+        groups.setdefault(tuple(np.floor(p / 0.005).astype(int)), []).append(p)
+    # one point per voxel, in the voxels' row-major order
+    want = np.array([np.mean(groups[k], axis=0) for k in sorted(groups)])
+    np.testing.assert_allclose(got.points, want, atol=1e-12)
+
+
 def test_voxel_downsample_rejects_bad_size(cloud):
     for bad in (0.0, -1.0, np.nan):
         with pytest.raises(InputError):

@@ -18,7 +18,7 @@ import numpy as np
 from ara_sim import ConfigError
 from ara_sim.magnets import MagnetArrays, MagnetLaw
 from controllers.hardware import FEET, N_JOINTS, WHEELS, MagnetMode
-from scenes.world import MODEL_PATH, ROBOT_PREFIX, PhysicsOptions, SceneSpec, compose, to_xml
+from scenes.world import MODEL_PATH, ROBOT_PREFIX, PhysicsOptions, SceneSpec, world_xml
 
 JOINTS = tuple(f"joint{i}" for i in range(1, N_JOINTS + 1))
 
@@ -81,7 +81,7 @@ class Twin:
         self.truth = spec.truth
         self.options = options or PhysicsOptions()
         self.low_level = low_level or LowLevelConfig()
-        xml, assets = to_xml(compose(spec, self.options))
+        xml, assets = world_xml(spec, self.options)
         try:
             self.model = mujoco.MjModel.from_xml_string(xml, assets)
         except ValueError as exc:  # a scene that does not compile is a configuration error

@@ -186,23 +186,103 @@ def compose(
             )
 
     if with_robot:
-        spawn = spec.truth.spawn
-        pos = tuple(float(v) for v in spawn.get("pos", (0.0, 0.0, 0.0)))
-        if "quat" in spawn:
-            quat = tuple(float(v) for v in spawn["quat"])
-        else:
-            quat = yaw_quat(float(spawn.get("yaw", 0.0)))
         frame = root.attach(load_robot())
-        # seat the wheels 0.3 mm into the steel so their contacts are active from the first
-        # step: the magnets' pull then meets the steel at once instead of slamming into it
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, np.asarray(quat, float))
-        frame.pos = tuple(np.asarray(pos) - rot.reshape(3, 3)[:, 2] * SEAT_DEPTH_M)
-        frame.quat = quat
+        frame.pos, frame.quat = _spawn_frame(spec)
         frame.add("freejoint", name="root")
     return root
+
+
+def _spawn_frame(spec: SceneSpec) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Position and quaternion (w x y z) of the robot's attachment frame at the spawn."""
+    spawn = spec.truth.spawn
+    pos = tuple(float(v) for v in spawn.get("pos", (0.0, 0.0, 0.0)))
+    if "quat" in spawn:
+        quat = tuple(float(v) for v in spawn["quat"])
+    else:
+        quat = yaw_quat(float(spawn.get("yaw", 0.0)))
+    # seat the wheels 0.3 mm into the steel so their contacts are active from the first
+    # step: the magnets' pull then meets the steel at once instead of slamming into it
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, np.asarray(quat, float))
+    return tuple(np.asarray(pos) - rot.reshape(3, 3)[:, 2] * SEAT_DEPTH_M), quat
 
 
 def to_xml(root: mjcf.RootElement) -> tuple[str, dict[str, bytes]]:
     """The world as one XML string plus its assets (meshes are written inline)."""
     return root.to_xml_string(), root.get_assets()
+
+
+@dataclass(frozen=True)
+class _RobotXml:
+    """The attached robot's share of a world's XML, as dm_control writes it (`robot_xml`)."""
+
+    compiler: tuple[str, str]  # the world's own compiler line, and the line with the robot's
+    defaults: str  # the robot's default classes, last in the world's <default>
+    body: str  # the attachment frame's contents: free joint and the robot's bodies
+    sections: str  # the sections only the robot has (contact, equality, actuator, sensor)
+
+
+_ROBOT_XML: list[_RobotXml] = []  # made once per process
+
+
+def _between(text: str, start: str, end: str) -> tuple[int, int]:
+    i = text.index(start)
+    return i, text.index(end, i + len(start))
+
+
+def robot_xml() -> _RobotXml:
+    """The robot's share of a world's XML: the difference between a world written with the
+    robot and the same world without it, taken once per process (a batch's fork server takes
+    it before forking, `ara_sim.fork_warmup`). Writing the robot's 150 elements is most of
+    `to_xml` (dm_control formats every number through `np.savetxt`)."""
+    if _ROBOT_XML:
+        return _ROBOT_XML[0]
+    spec = SceneSpec(pieces=[], truth=SceneTruth("robot", 0, {}, []), ground=False)
+    full = to_xml(compose(spec))[0]
+    bare = to_xml(compose(spec, with_robot=False))[0]
+    frame = _frame_line(spec)
+    a, b = _between(full, "\n  <compiler", "\n")
+    c, d = _between(bare, "\n  <compiler", "\n")
+    e, f = _between(full, '\n    <default class="ara/">', "\n  </default>")
+    g, h = _between(full, frame, "\n  </worldbody>")
+    i, j = _between(full, "\n  </worldbody>", "\n</mujoco>")
+    parts = _RobotXml(
+        compiler=(bare[c:d], full[a:b]),
+        defaults=full[e:f],
+        body=full[g + len(frame) : h],
+        sections=full[i + len("\n  </worldbody>") : j],
+    )
+    if _with_robot(bare, spec, parts) != full:  # the split did not capture the difference
+        raise RuntimeError("the robot's XML could not be split from a world's")
+    _ROBOT_XML.append(parts)
+    return parts
+
+
+def _numbers(values) -> str:
+    return " ".join(f"{v:.17g}" for v in values)  # as dm_control writes them (%.17g)
+
+
+def _frame_line(spec: SceneSpec) -> str:
+    pos, quat = _spawn_frame(spec)
+    return f'\n    <body pos="{_numbers(pos)}" quat="{_numbers(quat)}" name="{ROBOT_PREFIX}">'
+
+
+def _with_robot(bare: str, spec: SceneSpec, parts: _RobotXml) -> str:
+    """The world `bare` (written without the robot) with the robot's parts put in."""
+    own, merged = parts.compiler
+    if bare.count(own) != 1 or bare.count("\n  </default>") != 1:
+        raise RuntimeError("unexpected world XML: no single compiler line or default section")
+    out = bare.replace(own, merged)
+    out = out.replace("\n  </default>", parts.defaults + "\n  </default>")
+    body = _frame_line(spec) + parts.body
+    head, tail = out.split("\n  </worldbody>\n")
+    if tail != "</mujoco>\n":
+        raise RuntimeError("unexpected world XML: sections after the worldbody")
+    return head + body + "\n  </worldbody>" + parts.sections + "\n</mujoco>\n"
+
+
+def world_xml(spec: SceneSpec, options: PhysicsOptions | None = None) -> tuple[str, dict]:
+    """`to_xml(compose(spec, options))`, the same string (tests/scenes/test_world.py), with the
+    robot's part written once per process instead of once per world."""
+    bare, assets = to_xml(compose(spec, options, with_robot=False))
+    return _with_robot(bare, spec, robot_xml()), assets

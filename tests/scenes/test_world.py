@@ -25,3 +25,18 @@ def test_each_robot_tree_is_its_own():
     assert a is not b
     world.compose(build_scene("random-jump", 2)).attach(a)  # attaching one leaves the other free
     assert a.parent_model is not None and b.parent_model is None
+
+
+def test_world_xml_writes_what_dm_control_writes_for_every_scene():
+    # Twin builds its model from world_xml: the robot's share written once, the scene's each time
+    from scenes.catalog import SCENES
+
+    for name in SCENES:
+        for seed in (0, 3):
+            spec = build_scene(name, seed)
+            xml, assets = world.world_xml(spec)
+            want_xml, want_assets = world.to_xml(world.compose(spec))
+            assert xml == want_xml, name
+            assert assets.keys() == want_assets.keys()
+            assert all(assets[k] == want_assets[k] for k in assets)
+    assert len(world._ROBOT_XML) == 1  # written once

@@ -30,7 +30,11 @@ In both gaits a rear foot landing beside the front lands on its own side of it f
 Departures from the thesis: the target pose comes from the same safe area check as S_am
 (outline containment, holes included) and must also leave room for the whole robot in its
 mobile configuration; every step's reach is checked with the robot's IK (the `reach` callable)
-before any magnet changes, and the plan is refused with a reason instead of attempted.
+before any magnet changes, and the plan is refused with a reason instead of attempted. A
+cross-gait landing must also leave its approach clear of the base: the foot, moved out along
+the target's normal to the executor's transfer height, keeps its housing out of the base's
+steel (a wall standing in a gap beyond the base with its bottom below the base's level: a foot
+landed low on it is approached through the slab's edge, and no carry reaches it).
 """
 
 from __future__ import annotations
@@ -85,6 +89,14 @@ class JumpConfig:
     blind_zone_m: float = 0.45  # ahead of the front foot the camera sees nothing this close
     assume_beyond_view_m: float = 0.8  # a surface cut off by the image edge continues this far
     beside_shift_m: tuple[float, ...] = (0.0, 0.1, -0.1)  # the beside pair's offsets across
+    # a cross-gait landing is approached along the target's normal from `approach_clear_m`
+    # out (the executor's transfer height): on that way the foot's housing (`foot_height_m`
+    # above its sole) keeps `base_clear_m` out of the base's steel, its outline grown by
+    # `base_grow_m` (the executor's carry checks the same solid)
+    foot_height_m: float = 0.112
+    approach_clear_m: float = 0.07
+    base_clear_m: float = 0.005
+    base_grow_m: float = 0.05
 
 
 # reach(swing, base_pose, swing_pose) -> bool, poses (4, 4) in the perception frame
@@ -272,6 +284,13 @@ def _plan_cross(
         pose = foot_pose(_line_point(target, a, dist, low, y), a, target.normal)
         return pose if target.foot_fits(pose, cfg.margin_m) else None
 
+    base_solid = _BaseSolid(base, cfg)
+
+    def landing(dist: float, y: float = 0.0) -> np.ndarray | None:
+        """A foot pose on the target whose approach keeps its housing out of the base."""
+        pose = on_target(dist, y)
+        return pose if pose is not None and base_solid.approach_clear(pose) else None
+
     if on_target(lowest) is None and on_target(lowest + cfg.spacing_m) is None:
         room = [
             on_target(x) is not None for x in np.arange(lowest, lowest + cfg.spacing_m + 0.01, 0.02)
@@ -293,24 +312,24 @@ def _plan_cross(
     ]
     bases[1:1] = [([Step("rear", rear_g, 0)], rear_g, d_max) for _, rear_g in gathers]
     for s_f in np.arange(lowest + cfg.min_separation_m, lowest + 1.0, step):
-        front_t = on_target(float(s_f))
+        front_t = landing(float(s_f))
         if front_t is None:
             continue
         for first, rear0, d in bases:
             if not reach("front", rear0, front_t):
                 continue
             for s_r in np.arange(float(s_f) - cfg.min_separation_m, lowest - 1e-9, -step):
-                rear_t = on_target(float(s_r))
+                rear_t = landing(float(s_r))
                 if rear_t is None or not reach("rear", front_t, rear_t):
                     continue
                 steps = [*first, Step("front", front_t, 1), Step("rear", rear_t, 1)]
                 if abs(s_f - s_r - cfg.spacing_m) > 1e-6:
-                    final = on_target(float(s_r) + cfg.spacing_m)
+                    final = landing(float(s_r) + cfg.spacing_m)
                     if final is None or not reach("front", rear_t, final):
                         continue
                     steps.append(Step("front", final, 1))
                 return JumpPlan("cross", d, tuple(steps), target)
-    beside = _plan_cross_beside(on_target, lowest, bases, reach, cfg)
+    beside = _plan_cross_beside(on_target, landing, lowest, bases, reach, cfg)
     if beside is not None:
         return JumpPlan("cross", beside[1], beside[0], target)
     if on_target(lowest) is None or all(
@@ -320,15 +339,16 @@ def _plan_cross(
     return Refusal("target out of reach from every convenient pose")
 
 
-def _plan_cross_beside(on_target, lowest: float, bases, reach: Reach, cfg: JumpConfig):
+def _plan_cross_beside(on_target, landing, lowest: float, bases, reach: Reach, cfg: JumpConfig):
     """The cross gait with the rear foot landing beside the front on the target, not below it.
 
     For targets whose near part is all the arm reaches: the front foot lands low on the
     target, the rear lands beside it (across the ascent), and the front steps up to the mobile
     spacing ahead of the rear. The pair may sit off the robot's mid-plane (`beside_shift_m`):
     the camera sees a near wall's full width only ahead of it, and the rear foot, gathered
-    beside the front, crosses shortest to the wall on its own side. Returns (steps, drive) or
-    None.
+    beside the front, crosses shortest to the wall on its own side. `on_target` gives a foot
+    pose that fits on the target, `landing` one whose approach is clear of the base too.
+    Returns (steps, drive) or None.
     """
     side = FOOT_WIDTH_M + 0.015
     for y_f in cfg.beside_shift_m:
@@ -342,7 +362,7 @@ def _plan_cross_beside(on_target, lowest: float, bases, reach: Reach, cfg: JumpC
         # then holds the robot on the target
         for across in (False, True):
             for s_f in np.arange(fine[0], fine[0] + 0.3, cfg.coarse_step_m):
-                front_t = on_target(float(s_f), y_f)
+                front_t = landing(float(s_f), y_f)
                 if front_t is None:
                     continue
                 for first, rear0, d in bases:
@@ -351,10 +371,10 @@ def _plan_cross_beside(on_target, lowest: float, bases, reach: Reach, cfg: JumpC
                     sy = -1 if rear0[1, 3] < y_f - 1e-6 else 1
                     sy = -sy if across else sy
                     for s_r in (float(s_f), float(s_f) - 0.05):
-                        rear_t = on_target(s_r, y_f + sy * side)
+                        rear_t = landing(s_r, y_f + sy * side)
                         if rear_t is None or not reach("rear", front_t, rear_t):
                             continue
-                        final = on_target(s_r + cfg.spacing_m, y_f + sy * side)
+                        final = landing(s_r + cfg.spacing_m, y_f + sy * side)
                         if final is None or not reach("front", rear_t, final):
                             continue
                         steps = (
@@ -365,6 +385,32 @@ def _plan_cross_beside(on_target, lowest: float, bases, reach: Reach, cfg: JumpC
                         )
                         return steps, d
     return None
+
+
+class _BaseSolid:
+    """The base surface as a solid below its face, its outline grown by `base_grow_m`: what a
+    foot approaching a cross-gait landing must keep its housing out of."""
+
+    def __init__(self, base: Surface, cfg: JumpConfig):
+        self.base, self.cfg = base, cfg
+        self.grown = base.outline.buffer(cfg.base_grow_m)
+        shapely.prepare(self.grown)
+        half = np.array([FOOT_LENGTH_M, FOOT_WIDTH_M, cfg.foot_height_m]) / 2
+        grid = np.stack(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1]), -1).reshape(-1, 3)
+        # the housing's corners, edge midpoints and face centres (homogeneous, foot frame)
+        pts = np.array([0.0, 0.0, half[2]]) + half * grid[np.any(grid != 0, axis=1)]
+        self.housing = np.hstack([pts, np.ones((len(pts), 1))])
+        self.heights = np.linspace(0.0, cfg.approach_clear_m, 8)
+
+    def approach_clear(self, pose: np.ndarray) -> bool:
+        """True if the housing of a foot at `pose` (4, 4), and at every sampled height up to
+        `approach_clear_m` out along its normal, is `base_clear_m` out of the solid."""
+        pts = (pose @ self.housing.T).T[:, :3]
+        lifted = np.concatenate([pts + h * pose[:3, 2] for h in self.heights])
+        uv = to_plane_2d(lifted, self.base.origin, self.base.normal)
+        depth = (lifted - self.base.origin) @ self.base.normal
+        over = shapely.contains_xy(self.grown, uv[:, 0], uv[:, 1])
+        return not bool(np.any(depth[over] < self.cfg.base_clear_m))
 
 
 def _gathers(base: Surface, front: np.ndarray, reach: Reach, cfg: JumpConfig):

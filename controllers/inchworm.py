@@ -31,10 +31,12 @@ steel). Once both feet are down the arm takes the joints that put both soles fla
 at the landed spacing, not the nominal home pose (the arm is then a closed chain).
 
 Each step's target is fixed when the step starts, from where the other foot actually landed (a
-foot lands a centimetre or so off its target): a foot landing beside the other keeps the side
-gap the plan had between them, and a target just out of the arm's reach from there (the step
-into the mobile spacing is at full stretch) is pulled in toward the other foot; the transfer
-then ends at the approach height if the clearance above the target is out of reach.
+foot lands a centimetre or so off its target, `controllers.step_goal`): a foot landing beside
+the other keeps the side gap the plan had between them, and a target just out of the arm's
+reach from there (the step into the mobile spacing is at full stretch; beside, the yaw joints
+at their stops) is pulled in toward the other foot or shifted across its face; the transfer
+then ends at the approach height if the clearance above the target is out of reach, or at the
+top of the descent line where that is lower still.
 
 A touch-down that does not come in time aborts: the foot goes back to where it lifted off
 (on down along the face's normal, up to `return_reach_m` more, until it meets the steel: a base
@@ -63,6 +65,7 @@ from controllers.kinematics import ArmKinematics, Foot, home_arm, invert
 from controllers.reach import APPROACH_M, IK_SEEDS, IKReach
 from controllers.robot import RobotGeometry
 from controllers.steel_clearance import FOOT_POINTS, KnownSteel, feet_apart
+from controllers.step_goal import step_goal
 from planners.jump import JumpPlan, Step
 from planners.surfaces import FOOT_LENGTH_M
 
@@ -86,6 +89,7 @@ class JumpConfig:
     lift_m: float = 0.06
     approach_m: float = APPROACH_M
     clearance_m: float = 0.07  # the transfer ends this far out along the target's normal
+    min_transfer_m: float = 0.02  # or, where the descent line is shorter, as low as this
     via_tolerance_m: float = 0.02  # the transfer's via pose counts as passed this close
     via_grace_s: float = 2.0
     approach_tolerance_m: float = 0.01  # the approach pose counts as reached this close, late
@@ -111,12 +115,16 @@ class JumpConfig:
     surface_margin_m: float = 0.025  # a transfer's foot stays this far out of the steel
     turn_clearance_m: float = 0.12  # a foot turning to face the target does so this far off it
     feet_margin_m: float = 0.01  # a transfer's foot keeps this far from the other foot
-    search_iterations: int = 4000  # joint-space path search (RRT-connect) when no via clears
+    # joint-space path search (RRT-connect) when no via clears: a rear foot crossing from the
+    # slab to the far side of the front foot on a wall took 4,400-10,700 iterations (jump-random
+    # seeds 1812265911, 456021552, 2129353160, 2093173102); a search that ends sooner is the same
+    search_iterations: int = 12000
     search_step_rad: float = 0.3
     search_resolution_rad: float = 0.05  # a leg is checked this densely
     lift_more_m: float = 0.08  # a transfer may first rise this much higher above its lift-off
     goal_margin_m: float = 0.01  # a step's target moved off the plan keeps this inside steel
     pull_in_m: float = 0.015  # an unreachable target may come this much nearer the other foot
+    shift_m: float = 0.02  # or, still unreachable, move this much across its face
 
 
 class Phase(enum.Enum):
@@ -256,61 +264,26 @@ class InchwormJump:
         return self._goals[self.step_index]
 
     def _step_goal(self) -> np.ndarray:
-        """The plan's target (`_beside_goal`), or, if the IK cannot reach that from where the
-        other foot actually stands, the target pulled in toward the other foot until it can.
-
-        The feet land a centimetre or so off their targets; a step planned at the arm's full
-        stretch (into the mobile configuration: the arm straight between the pillars) is then
-        out of reach by a few millimetres from where the other foot landed. Pulled in by up to
-        `pull_in_m` along the target face, its pillar top comes within the arm's span.
-        """
-        target = self._beside_goal()
+        """The plan's target kept beside the other foot as planned and, if the IK cannot
+        reach it from where the other foot actually stands, pulled in or shifted across its
+        face until it can (`controllers.step_goal`)."""
+        cfg = self.cfg
         other = self.swing.other
-        base_pose = self.pose[other]
-        if self._reach(self.step.swing, base_pose, target):
-            return target
-        pillar = np.array([0.0, 0.0, self._reach.pillar_m, 1.0])
-        gap = (base_pose @ pillar)[:3] - (target @ pillar)[:3]
-        n = target[:3, 2]
-        toward = gap - (gap @ n) * n
-        if np.linalg.norm(toward) < 1e-6:
-            return target
-        toward /= np.linalg.norm(toward)
-        excess = float(np.linalg.norm(gap)) - self._reach.span_m
-        for pull in np.arange(max(excess, 0.0) + 0.002, self.cfg.pull_in_m + 1e-9, 0.002):
-            moved = target.copy()
-            moved[:3, 3] = target[:3, 3] + pull * toward
-            if self._fits(moved) and self._reach(self.step.swing, base_pose, moved):
-                return moved
-        return target
+        return step_goal(
+            self.step.target,
+            self.step.swing,
+            self.pose[other],
+            self._planned[other],
+            self._reach,
+            self._fits,
+            cfg.feet_margin_m,
+            cfg.pull_in_m,
+            cfg.shift_m,
+        )
 
     def _fits(self, pose: np.ndarray) -> bool:
         surface = self.plan.target if self.step.surface == 1 else self.plan.base
         return surface is not None and surface.foot_fits(pose, self.cfg.goal_margin_m)
-
-    def _beside_goal(self) -> np.ndarray:
-        """The step's target, moved across to keep the planned side gap to the other foot.
-
-        A foot lands a centimetre or so off its target (the stretched arm sags, and springs
-        back at touch-down), and a foot planned beside the other one with a gap of a centimetre
-        or two then lands on the other's edge: tilted, it does not adhere. Where the target is
-        beside the other foot (their lengths overlap), the gap across the other foot's heading
-        is kept at least what the plan had between the two planned poses, if the foot still
-        fits on the surface there.
-        """
-        target = self.step.target
-        other = self.swing.other
-        planned = invert(self._planned[other]) @ target
-        actual = invert(self.pose[other]) @ target
-        y_plan, y_now = float(planned[1, 3]), float(actual[1, 3])
-        beside = abs(float(actual[0, 3])) < FOOT_LENGTH_M + self.cfg.feet_margin_m
-        if not beside or y_plan * y_now <= 0.0 or abs(y_now) >= abs(y_plan):
-            return target
-        side = self.pose[other][:3, 1]
-        shift = (y_plan - y_now) * side
-        moved = target.copy()
-        moved[:3, 3] = target[:3, 3] + shift - (shift @ target[:3, 2]) * target[:3, 2]
-        return moved if self._fits(moved) else target
 
     def _enter(self, phase: Phase, obs: Observation, note: str = "") -> None:
         self.phase = phase
@@ -441,7 +414,8 @@ class InchwormJump:
         reaches `clearance_m` above it. A foot landing at the arm's full stretch (the mobile
         spacing: the arm straight between the pillars) cannot rise that far above its target;
         its transfer ends at the approach height instead, where the planner checked that it
-        can. Each line is cut to start at the height returned.
+        can, or lower, at the top of the highest line, down to `min_transfer_m`. Each line is
+        cut to start at the height returned.
         """
         base = self.swing.other
         lines, landed = [], []
@@ -455,7 +429,15 @@ class InchwormJump:
             )
             if line:
                 lines.append(line)
-        for height in (self.cfg.clearance_m, self.cfg.approach_m):
+        # a line reaching neither (on its branch the arm meets a joint's stop or a singular
+        # stretch a few centimetres up: the planner's approach pose was on another branch)
+        # ends the transfer at its top, if that is at least `min_transfer_m` above the face
+        tops = sorted(
+            {line[0].height_m for line in lines if line[0].height_m < self.cfg.approach_m},
+            reverse=True,
+        )
+        lowest = self.cfg.min_transfer_m - 1e-9
+        for height in (self.cfg.clearance_m, self.cfg.approach_m, *(h for h in tops if h > lowest)):
             ends: list[list[LinePoint]] = []
             for line in lines:
                 if line[0].height_m < height - 1e-9:

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 from shapely.geometry import Polygon
 
-from controllers.arm_ik import ArmIK
+from controllers.arm_ik import ArmIK, pose_error
+from controllers.descent_line import descent_line
 from controllers.hardware import Command, MagnetMode
 from controllers.inchworm import InchwormJump, _offset, _onto_plane
 from controllers.kinematics import Foot, home_arm
-from controllers.reach import IKReach
+from controllers.reach import IK_SEEDS, IKReach
 from perception.boundary import to_plane_2d
 from planners.jump import Refusal, plan_jump
 from planners.surfaces import Surface
@@ -328,3 +329,42 @@ def test_every_joint_target_the_jump_sends_is_inside_the_guards_ranges(ik):
         assert np.all(sent >= lo) and np.all(sent <= hi)
         inside = (q >= lo) & (q <= hi)
         assert np.array_equal(sent[inside], q[inside])  # targets inside are sent unchanged
+
+
+def test_a_descent_line_short_of_the_approach_height_still_ends_a_transfer(ik):
+    # the front foot onto a 28.6 deg slope 0.49 m ahead of the rear, the arm near its full
+    # stretch (jump-random seed 1929090133): on every branch that lands it, the line along the
+    # slope's normal ends 2-3 cm up (the arm turns singular), short of the 5 cm approach
+    # height; the transfer ends at the line's top instead of falling back to Cartesian tracking
+    from planners.jump import JumpPlan, Step
+    from planners.surfaces import foot_pose
+
+    n = np.array([-0.476, 0.0, 0.88]) / np.linalg.norm([-0.476, 0.0, 0.88])
+    up = np.array([0.0, 0.0, 1.0]) - n[2] * n
+    up /= np.linalg.norm(up)
+    side = np.cross(n, up)
+    p = np.array([0.49, 0.0, 0.06])
+    slope = _plate(
+        n, p, [p + 0.5 * up + 0.4 * side, p - 0.3 * up + 0.4 * side, p - 0.3 * up - 0.4 * side]
+    )
+    floor = _plate([0, 0, 1], [0, 0, 0], [[-1, -0.4, 0], [0.3, -0.4, 0], [0.3, 0.4, 0]])
+    target = foot_pose(p, up, n)
+    jump = InchwormJump(JumpPlan("cross", 0.0, (Step("front", target, 1),), slope, floor), 0.02, ik)
+    jump.pose[Foot.REAR] = np.eye(4)
+    height, lines = jump._transfer_ends(home_arm(), target)
+    assert jump.cfg.min_transfer_m <= height < jump.cfg.approach_m
+    assert lines
+    for line in lines:
+        heights = [pt.height_m for pt in line]
+        assert heights[0] == pytest.approx(height) and heights[-1] < 0.0
+        assert all(a > b for a, b in zip(heights[:-1], heights[1:], strict=False))
+        for pt in line:  # each point's joints put the foot on the normal above the target
+            assert ik.kin.within_limits(pt.q)
+            dp, dr = pose_error(ik.kin.swing_in_base(pt.q, Foot.REAR), _offset(target, pt.height_m))
+            assert dp < 0.004 and dr < 0.03
+    # and no line from any landing on the target reaches the approach height
+    for seed in IK_SEEDS:
+        land = ik.reach(home_arm() + seed, Foot.REAR, target)
+        if land.reachable:
+            line = descent_line(ik, Foot.REAR, target, land.q, jump.cfg.clearance_m, 0.02)
+            assert line[0].height_m < jump.cfg.approach_m

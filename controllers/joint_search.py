@@ -29,28 +29,26 @@ def rrt_connect(
     """Joint waypoints from q0 to q1 (both included, (6,) each) whose legs are all free, found
     within `iterations` samples of the box [lower, upper] and steps of at most `step_rad` per
     joint; [] if none."""
-    trees = ([q0], [-1]), ([q1], [-1])
+    trees = _Tree(q0), _Tree(q1)
     swapped = False  # trees[0] grows from q1
     for _ in range(iterations):
         sample = rng.uniform(lower, upper)
-        (nodes_a, parent_a), (nodes_b, parent_b) = trees
-        k = int(np.argmin([np.abs(n - sample).max() for n in nodes_a]))
-        d = sample - nodes_a[k]
-        new = nodes_a[k] + d * min(1.0, step_rad / max(float(np.abs(d).max()), 1e-9))
-        if leg_free(nodes_a[k], new):
-            nodes_a.append(new)
-            parent_a.append(k)
+        a, b = trees
+        k = a.nearest(sample)
+        d = sample - a.nodes[k]
+        new = a.nodes[k] + d * min(1.0, step_rad / max(float(np.abs(d).max()), 1e-9))
+        if leg_free(a.nodes[k], new):
+            a.add(new, k)
             # connect the other tree toward it, a step at a time
-            j = int(np.argmin([np.abs(n - new).max() for n in nodes_b]))
+            j = b.nearest(new)
             while True:
-                d = new - nodes_b[j]
+                d = new - b.nodes[j]
                 far = float(np.abs(d).max())
-                nxt = nodes_b[j] + d * min(1.0, step_rad / max(far, 1e-9))
-                if not leg_free(nodes_b[j], nxt):
+                nxt = b.nodes[j] + d * min(1.0, step_rad / max(far, 1e-9))
+                if not leg_free(b.nodes[j], nxt):
                     break
-                nodes_b.append(nxt)
-                parent_b.append(j)
-                j = len(nodes_b) - 1
+                b.add(nxt, j)
+                j = len(b.nodes) - 1
                 if far <= step_rad:
                     path = _joined(trees)
                     if swapped:
@@ -59,6 +57,30 @@ def rrt_connect(
         trees = trees[::-1]
         swapped = not swapped
     return []
+
+
+class _Tree:
+    """One RRT tree: its nodes (joint vectors), each node's parent (-1 at the root), and the
+    nodes stacked in one array, so the nearest (in the largest joint difference; the first of
+    equals) is one vectorised reduction, not a Python loop over thousands of nodes."""
+
+    def __init__(self, root: np.ndarray):
+        self.nodes = [root]
+        self.parent = [-1]
+        self._stack = np.empty((64, len(root)))
+        self._stack[0] = root
+
+    def nearest(self, q: np.ndarray) -> int:
+        stack = self._stack[: len(self.nodes)]
+        return int(np.argmin(np.abs(stack - q).max(axis=1)))
+
+    def add(self, q: np.ndarray, parent: int) -> None:
+        n = len(self.nodes)
+        if n == len(self._stack):
+            self._stack = np.concatenate([self._stack, np.empty_like(self._stack)])
+        self._stack[n] = q
+        self.nodes.append(q)
+        self.parent.append(parent)
 
 
 def _joined(trees) -> list[np.ndarray]:
@@ -72,7 +94,8 @@ def _joined(trees) -> list[np.ndarray]:
             k = parent[k]
         return path
 
-    return list(reversed(back(*trees[0]))) + back(*trees[1])[1:]
+    first, second = trees
+    return list(reversed(back(first.nodes, first.parent))) + back(second.nodes, second.parent)[1:]
 
 
 def shortcut(

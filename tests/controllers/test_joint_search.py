@@ -49,3 +49,18 @@ def test_same_generator_same_path():
     a = rrt_connect(q0, q1, _leg_free, LO, HI, np.random.default_rng(3), 2000, 0.2)
     b = rrt_connect(q0, q1, _leg_free, LO, HI, np.random.default_rng(3), 2000, 0.2)
     assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_tree_nearest_is_the_first_of_the_closest_by_brute_force():
+    from controllers.joint_search import _Tree
+
+    rng = np.random.default_rng(4)
+    points = rng.uniform(-1.0, 1.0, (300, 6))
+    points[150:160] = points[10]  # exact ties: the first one wins, as a Python min would pick
+    tree = _Tree(points[0])
+    for k, p in enumerate(points[1:], start=1):
+        tree.add(p, k - 1)  # past the first stack of 64: the stack grows
+    assert len(tree.nodes) == 300 and tree.parent[:3] == [-1, 0, 1]
+    for q in [*rng.uniform(-1.0, 1.0, (200, 6)), points[10], points[155] + 1e-12]:
+        dists = [float(np.abs(n - q).max()) for n in tree.nodes]
+        assert tree.nearest(q) == dists.index(min(dists))

@@ -11,6 +11,18 @@ does the base foot go back to untouched; the robot is in mobile mode again and t
 turns in place until its yaw joint is back at zero (then the swung foot, if it landed askew),
 so the arm is straight along the new heading.
 
+The foot swings with the arm straight (the mobile pose: joints 2-5 at home) and `angle_rad` is
+measured from where the swinging foot stands when the step begins. A step may begin with the
+arm bent: a jump ends with the middle yaw joints 3 and 4 at about +-0.6 rad, which sets the
+rear foot 8.6 cm across the arm's line and 1.9 cm nearer, the feet in line with joint 1 about
+10 deg off zero. Straightening the arm about the measured joint 1 then swung the foot those
+10 deg off its aim (bridge-span seeds 0 and 6: the rear set down 7 cm across the chord, the
+robot 6 deg off the span, and the edge guard refused the part's first transverse drive). So
+the base yaw joint's swing target carries the angle between where the foot stands and where
+the straight arm would put it (`_offset`), and the arm is held as measured until the foot is
+off the steel (it straightens while it lifts, joints 3 and 4 checked with 2 and 5): a foot
+resting on the steel, released, is not dragged across it.
+
 A touch-down that is not confirmed in time (no steel under the foot) swings the foot back to
 where it lifted off and clamps it there; the step then ends `failed`, both feet on the steel.
 Nothing is released before the other foot's adhesion is confirmed.
@@ -25,7 +37,7 @@ import numpy as np
 
 from controllers.hardware import Command, MagnetMode, Observation
 from controllers.kinematics import Foot, home_arm
-from controllers.steer import FootSpin, RobotPose, SteerConfig
+from controllers.steer import FootSpin, RobotPose, SteerConfig, wrap
 
 T, U, R = MagnetMode.TOUCHED, MagnetMode.UNTOUCHED, MagnetMode.RELEASED
 MAX_SWING_RAD = 2.85  # the yaw joints' range is +-2.97 rad
@@ -80,7 +92,9 @@ class PivotStep:
         self.returning = False
         self.events: list[tuple[float, str]] = []
         self._t = 0.0
-        self._q0: np.ndarray | None = None
+        self._q0: np.ndarray | None = None  # the arm straight, the yaw joints as measured
+        self._held: np.ndarray | None = None  # the joints as measured when the step began
+        self._offset = 0.0  # [rad] the swinging foot's bearing now less the straight arm's
         self._spin: FootSpin | None = None
         self._base_pose: np.ndarray | None = None
         self._done_modes = (U, U)
@@ -110,9 +124,16 @@ class PivotStep:
             and f.contact_force_n >= self.cfg.confirm_force_n
         )
 
+    def _bearing(self, q: np.ndarray) -> float:
+        """The swinging foot's bearing [rad] from the base foot, in the base foot's frame."""
+        rel = self.pose.kin.swing_in_base(q, self.base)[:2, 3]
+        return float(np.arctan2(rel[1], rel[0]))
+
     def _posture(self, lift: float, yaw: float) -> np.ndarray:
-        """Joint targets: lifted by `lift` (rad of joints 2/5), base yaw joint at q0 + yaw."""
+        """Joint targets: the arm straight, lifted by `lift` (rad of joints 2/5), the swinging
+        foot's bearing `yaw` [rad] counter-clockwise of where it stood when the step began."""
         q = self._q0.copy()
+        yaw = yaw + self._offset
         s = 1.0 if self.base is Foot.FRONT else -1.0
         q[1], q[4] = q[1] + s * lift, q[4] - s * lift
         if self.base is Foot.FRONT:
@@ -140,11 +161,13 @@ class PivotStep:
             self._q0 = home_arm().copy()
             measured = np.asarray(obs.joint_pos_rad, float)
             self._q0[0], self._q0[5] = measured[0], measured[5]
+            self._held = measured.copy()
+            self._offset = wrap(self._bearing(measured) - self._bearing(self._q0))
             self._base_pose = self.pose.foot(self.base)
             self._enter(Phase.CLAMP, obs)
         yaw = 0.0 if self.returning else self.angle
         if self.phase is Phase.CLAMP:
-            q = self._posture(0.0, 0.0)
+            q = self._held
             if self._adhered(obs, self.base):
                 self._enter(Phase.RELEASE, obs)
             elif self._timed_out(obs, cfg.confirm_timeout_s):
@@ -154,14 +177,12 @@ class PivotStep:
         if self.phase is Phase.RELEASE:
             if self._timed_out(obs, cfg.release_s):
                 self._enter(Phase.LIFT, obs)
-            return Command(
-                joint_target_rad=tuple(self._posture(0, 0)), magnet_modes=self._modes(T, R)
-            )
+            return Command(joint_target_rad=tuple(self._held), magnet_modes=self._modes(T, R))
         if self.phase is Phase.LIFT:
             if self.swing is Foot.FRONT:
                 self.pose.frozen = True
             q = self._posture(cfg.lift_rad, 0.0 if not self.returning else self.angle)
-            if self._at(obs, q, (1, 4)) or self._timed_out(obs, cfg.move_timeout_s):
+            if self._at(obs, q, (1, 2, 3, 4)) or self._timed_out(obs, cfg.move_timeout_s):
                 self._enter(Phase.SWING, obs)
             return Command(joint_target_rad=tuple(q), magnet_modes=self._modes(T, R))
         if self.phase is Phase.SWING:

@@ -21,7 +21,8 @@ robot 6 deg off the span, and the edge guard refused the part's first transverse
 the base yaw joint's swing target carries the angle between where the foot stands and where
 the straight arm would put it (`_offset`), and the arm is held as measured until the foot is
 off the steel (it straightens while it lifts, joints 3 and 4 checked with 2 and 5): a foot
-resting on the steel, released, is not dragged across it.
+resting on the steel, released, is not dragged across it. An arm in the mobile pose (joints
+2-5 within `BENT_RAD` of home) is taken as straight: the step then runs as it always has.
 
 A touch-down that is not confirmed in time (no steel under the foot) swings the foot back to
 where it lifted off and clamps it there; the step then ends `failed`, both feet on the steel.
@@ -41,6 +42,7 @@ from controllers.steer import FootSpin, RobotPose, SteerConfig, wrap
 
 T, U, R = MagnetMode.TOUCHED, MagnetMode.UNTOUCHED, MagnetMode.RELEASED
 MAX_SWING_RAD = 2.85  # the yaw joints' range is +-2.97 rad
+BENT_RAD = 0.05  # joints 2-5 further than this from home: the arm is bent (a jump's end pose)
 
 
 @dataclass(frozen=True)
@@ -95,6 +97,7 @@ class PivotStep:
         self._q0: np.ndarray | None = None  # the arm straight, the yaw joints as measured
         self._held: np.ndarray | None = None  # the joints as measured when the step began
         self._offset = 0.0  # [rad] the swinging foot's bearing now less the straight arm's
+        self._bent = False  # joints 2-5 away from home when the step began
         self._spin: FootSpin | None = None
         self._base_pose: np.ndarray | None = None
         self._done_modes = (U, U)
@@ -161,8 +164,12 @@ class PivotStep:
             self._q0 = home_arm().copy()
             measured = np.asarray(obs.joint_pos_rad, float)
             self._q0[0], self._q0[5] = measured[0], measured[5]
-            self._held = measured.copy()
-            self._offset = wrap(self._bearing(measured) - self._bearing(self._q0))
+            self._bent = bool(np.max(np.abs(measured[1:5] - self._q0[1:5])) > BENT_RAD)
+            if self._bent:
+                self._held = measured.copy()
+                self._offset = wrap(self._bearing(measured) - self._bearing(self._q0))
+            else:  # straight: nothing to straighten, the swing measured from the straight arm
+                self._held = self._q0.copy()
             self._base_pose = self.pose.foot(self.base)
             self._enter(Phase.CLAMP, obs)
         yaw = 0.0 if self.returning else self.angle
@@ -182,7 +189,8 @@ class PivotStep:
             if self.swing is Foot.FRONT:
                 self.pose.frozen = True
             q = self._posture(cfg.lift_rad, 0.0 if not self.returning else self.angle)
-            if self._at(obs, q, (1, 2, 3, 4)) or self._timed_out(obs, cfg.move_timeout_s):
+            lifting = (1, 2, 3, 4) if self._bent else (1, 4)  # bent: 3, 4 straighten too
+            if self._at(obs, q, lifting) or self._timed_out(obs, cfg.move_timeout_s):
                 self._enter(Phase.SWING, obs)
             return Command(joint_target_rad=tuple(q), magnet_modes=self._modes(T, R))
         if self.phase is Phase.SWING:

@@ -24,14 +24,16 @@ every jump landed (both feet on the next part's steel, ground truth), coverage >
 fall, no safety violation, no guard intervention, no MuJoCo warning. A failed step ends the run
 in the state the failing layer leaves (a safe hold or a refused jump): the robot never goes on.
 
-Where it still stops (seeds 0-7 of the default span: 1-5 and 7 succeed), always with no fall
-and no safety violation: seeds 0 and 6 stop on part 1 right after the jump. The route there
-starts with a pivot about the rear foot, which the jump left at the part's very edge, swinging
-the front onto the first transverse member; the drive along that member is stopped by the
-edge guard at once, and again after the re-seat (the rear foot set down about the front one,
-aimed onto the drive's line), which leaves the robot 8 deg across the member. The estimate
-agrees with the truth there within 1.5 cm: what the guard refuses is the feet's place on
-the part's map, not a lost pose.
+A map on which no route plans (a scan's noise can shape a truss corner's cross area so that
+no pivot there keeps the feet on the mapped steel: one scan of fourteen taken about where seed
+6 stood on part 1) is scanned again where the robot stands, at most `MAX_REMAPS` times, before
+the run stops.
+
+Seeds 0 and 6 of the default span used to stop on part 1 right after the jump: the re-seat
+straightened the arm the jump had left bent (joints 3 and 4 at +-0.6 rad) about the measured
+joint 1, which set the rear foot 7 cm across the chord and the robot 6 deg off the span, and
+the edge guard refused the part's first transverse drive twice. A pivot now swings its foot
+from where it stands (`controllers.pivot`), and both complete.
 """
 
 from __future__ import annotations
@@ -64,6 +66,7 @@ SETTLE_S = 1.0  # still in mobile mode before the jump mission looks
 # corner's centre (the estimate's few centimetres of error near the steel's end)
 BLOCKED_TOLERANCE_M = 0.08
 MAX_RESEATS = 2  # feet set back onto their members on arriving on a part (the front, the rear)
+MAX_REMAPS = 2  # a map on which no route plans is scanned again this many times (see above)
 HOLD = Command(magnet_modes=(MagnetMode.UNTOUCHED, MagnetMode.UNTOUCHED))
 
 
@@ -91,6 +94,7 @@ class SpanRun:
         self.missions: list[SpliceJump] = []
         self.reseat_runs: list = []  # a foot set back onto its member after a jump, per part
         self._reseated: list[int] = []  # the part of each re-seat
+        self._remapped: list[int] = []  # the part of each map scanned again
         self.parts_completed = 0
         self.failed = False
         self.reason = ""
@@ -160,6 +164,10 @@ class SpanRun:
         try:
             planning = plan_part(points, self.seed + 1000 * self.part, start_xy, last)
         except AraError as exc:
+            if self._remapped.count(self.part) < MAX_REMAPS:
+                self._remapped.append(self.part)
+                self.events.append((obs.time_s, f"part {self.part}: no plan ({exc}): map again"))
+                return self._hold
             self._fail(obs, f"part {self.part}: {exc}")
             return self._hold
         if self.part > 0 and self._reseated.count(self.part) < MAX_RESEATS:
@@ -355,6 +363,7 @@ def run_bridge_span(options: RunOptions, params: BridgeParams | None = None) -> 
         "pivots_planned": sum(p["plan"].pivots for p in run.plans),
         "pivots_done": sum(r.pivots_done for r in run.runs),
         "reseats": sum(r.reseats for r in run.runs) + len(run.reseat_runs),
+        "remaps": len(run._remapped),
         "driven_m": float(sum(r.driven_m for r in run.runs)),
         "jump_outcomes": [m.outcome for m in run.missions],
         "jump_steps": [len(m.plan.steps) if m.plan else 0 for m in run.missions],

@@ -15,19 +15,21 @@ from ara_sim import ConfigError
 from ara_sim.camera import structure_cloud
 from ara_sim.scenarios import RunOptions, all_scenarios
 from ara_sim.scenarios.bridge_parts import SPACING_M, STANDOFF_M, plan_part, reseat_pivot
-from ara_sim.scenarios.bridge_span import _part_view, run_bridge_span
+from ara_sim.scenarios.bridge_span import SpanRun, _part_under, _part_view, run_bridge_span
 from ara_sim.scenarios.bridge_splice import onto_seen
 from ara_sim.scenarios.inspect import WHEEL_AND_ARRAY
+from ara_sim.sim_backend import SimBackend, SimConfig
 from controllers.arm_ik import ArmIK
 from controllers.hardware import Command, FootState, MagnetMode, Observation
 from controllers.reach import IKReach
-from controllers.safety import GuardConfig, SafetyGuard
+from controllers.safety import GuardConfig, Guarded, SafetyGuard
 from perception.boundary import to_plane_2d
 from planners.free_space import FreeSpace
 from planners.inspection import Drive, aim_landing
 from planners.jump import JumpPlan, Step
 from planners.surfaces import FOOT_LENGTH_M, FOOT_WIDTH_M, Surface, foot_pose
 from scenes.bridge import BridgeParams, build_bridge
+from tests.controllers.test_pivot import _bent_in_line
 
 
 def test_bridge_span_is_registered():
@@ -340,3 +342,129 @@ def test_the_splice_jump_sends_no_joint_target_past_the_guards_limits(monkeypatc
     held = Command()  # no joint targets: passed on as it is
     monkeypatch.setattr(JumpMission, "update", lambda self, obs: held)
     assert mission.update(_still_obs(np.zeros(6))) is held
+
+
+def _true_steel(truth, z_top: float) -> shapely.Geometry:
+    """The true steel at height `z_top`, seen from above (the scene's level steel faces)."""
+    faces = [
+        shapely.Polygon([p[:2] for p in s.outline], [[p[:2] for p in h] for h in s.holes])
+        for s in truth.steel_surfaces
+        if abs(float(s.offset) - z_top) < 1e-6
+    ]
+    return shapely.union_all(faces)
+
+
+def _foot_on(steel, pos: np.ndarray, rot: np.ndarray) -> bool:
+    """The foot's magnet array (0.18 x 0.09 m) and both wheels' contact points (8 cm either side
+    of its centre, `models/ara.xml`) on `steel`, at the foot's true pose."""
+    c, ex, ey = pos[:2], rot[:2, 0], rot[:2, 1]
+    array = shapely.Polygon([c + a * 0.09 * ex + b * 0.045 * ey for a, b in _CORNERS])
+    wheels = [shapely.Point(*(c + s * 0.08 * ey)) for s in (1.0, -1.0)]
+    return steel.contains(array) and all(steel.contains(w) for w in wheels)
+
+
+@pytest.mark.slow
+def test_after_a_jump_the_robot_is_set_in_line_on_the_span_and_drives_its_first_member():
+    """The robot as a splice jump leaves it on the default span (seed 0): front foot on the
+    next part's chord 53 cm in, 2 cm off its centre line, the rear at the part's very edge in
+    line behind it, the arm bent (joints 3 and 4 at +-0.6 rad, joints 1 and 6 about 10 deg off
+    zero). The part's first look sets the rear foot down again in the mobile pose (a re-seat:
+    before, the straightened arm swung it 8 cm across the chord and the robot ended 6 deg off
+    the span). Truth: once re-seated, both feet and the arm face along the span's axis within
+    3 deg with every foot on the part's true steel (array and wheels); the route's first pivot
+    and the drive after it are made with no edge-guard stop, no guard intervention, no fall."""
+    spec = build_bridge(0)
+    truth = spec.truth
+    part = truth.extras["parts"][1]
+    chord_y = float(truth.spawn["pos"][1])  # the chord the robot started on and lined up on
+    x0 = float(part["x_range"][0])
+    spawn = {"pos": [x0 + 0.53, chord_y - 0.02, float(part["z_top"])], "yaw": 0.0}
+    spec = replace(spec, truth=replace(truth, spawn=spawn))
+    backend = SimBackend(spec, SimConfig(seed=0))
+    backend.configure()
+    backend.activate()
+    twin = backend.twin
+    twin.reset(_bent_in_line())
+    steel = _true_steel(truth, float(part["z_top"]))
+
+    def yaw_of(k: int) -> float:
+        rot = twin.foot_pose(k)[1]
+        return float(np.degrees(np.arctan2(rot[1, 0], rot[0, 0])))
+
+    scans = []
+
+    def mapper() -> np.ndarray:  # as the scenario's: top-down scans of the part, seeded in turn
+        pos, rot = twin.foot_pose(0)
+        yaw = float(np.arctan2(rot[1, 0], rot[0, 0]))
+        scans.append(pos)
+        return structure_cloud(_part_view(spec, _part_under(spec, twin), pos, yaw), 1 + len(scans))
+
+    assert all(_foot_on(steel, *twin.foot_pose(k)) for k in (0, 1))  # the jump's landing
+    guard = SafetyGuard(strict=True)
+    run = SpanRun(2, mapper, backend.control_period_s, seed=0, guard=guard)
+    run.part = 1
+    guarded = Guarded(run, guard)
+    obs = backend.read()
+    seated = None  # the feet's true yaws and the arm's heading once the re-seat is done
+    for _ in range(int(120.0 / backend.control_period_s)):
+        if run.done or (run.stage == "inspect" and _past_first_turn(run.runs[-1])):
+            break
+        backend.write(guarded.update(obs))
+        obs = backend.read()
+        if seated is None and run.stage == "inspect":
+            f, r = twin.foot_pose(0)[0], twin.foot_pose(1)[0]
+            arm = float(np.degrees(np.arctan2(f[1] - r[1], f[0] - r[0])))
+            seated = (yaw_of(0), yaw_of(1), arm)
+            assert all(_foot_on(steel, *twin.foot_pose(k)) for k in (0, 1))
+    assert not run.failed, run.reason
+    assert len(run.reseat_runs) >= 1
+    assert seated is not None and max(abs(a) for a in seated) < 3.0, seated
+    inspection = run.runs[-1]
+    assert _past_first_turn(inspection), inspection.events[-3:]
+    assert all(_foot_on(steel, *twin.foot_pose(k)) for k in (0, 1))
+    assert backend.safety.falls == 0 and backend.safety.total_violations == 0
+    assert guard.total == 0
+
+
+def _past_first_turn(inspection) -> bool:
+    """The run has made its first pivot and the drive after it (the part's first member)."""
+    actions = inspection.plan.actions
+    first = next((i for i, a in enumerate(actions) if not isinstance(a, Drive)), None)
+    drive = next(
+        (
+            i
+            for i, a in enumerate(actions)
+            if isinstance(a, Drive) and first is not None and i > first
+        ),
+        None,
+    )
+    return drive is not None and inspection.index > drive
+
+
+def test_a_map_no_route_plans_on_is_scanned_again_a_few_times_then_the_run_stops():
+    """A scan with no structure in it (AraError from the planning) is taken again from where
+    the robot stands, at most MAX_REMAPS times: a good scan after it is planned on (the run
+    goes on to inspect), and a part that never yields a plan stops the run, holding still with
+    the planner's reason."""
+    from ara_sim.scenarios.bridge_span import MAX_REMAPS
+
+    spec = build_bridge(0)
+    spawn = np.asarray(spec.truth.spawn["pos"], float)
+    good = structure_cloud(_part_view(spec, 0, spawn, 0.0), seed=0)
+    obs = _still_obs(np.zeros(6))
+    for bad in range(MAX_REMAPS + 2):
+        calls = []
+
+        def mapper(bad=bad, calls=calls):
+            calls.append(1)
+            return np.zeros((0, 3)) if len(calls) <= bad else good
+
+        run = SpanRun(2, mapper, 0.02)
+        for _ in range(MAX_REMAPS + 3):
+            run.update(obs)
+        if bad <= MAX_REMAPS:
+            assert run.stage == "inspect" and not run.failed
+            assert len(calls) == bad + 1
+        else:
+            assert run.failed and "no structure in the map" in run.reason
+            assert len(calls) == MAX_REMAPS + 1

@@ -33,7 +33,10 @@ Seeds 0 and 6 of the default span used to stop on part 1 right after the jump: t
 straightened the arm the jump had left bent (joints 3 and 4 at +-0.6 rad) about the measured
 joint 1, which set the rear foot 7 cm across the chord and the robot 6 deg off the span, and
 the edge guard refused the part's first transverse drive twice. A pivot now swings its foot
-from where it stands (`controllers.pivot`), and both complete.
+from where it stands (`controllers.pivot`). Seeds 0-7, 10 and 11 complete (coverage 1.0 on
+every part). Where it still stops, with no fall and no safety violation: seed 8 on part 0 (a
+drive along a diagonal the guard stops 0.24 m short of its goal) and seed 9 (the splice jump
+refused: no foot placement on the target ahead).
 """
 
 from __future__ import annotations

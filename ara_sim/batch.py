@@ -216,12 +216,23 @@ def _warm_worker(threads: int | None = None) -> None:
     all_scenarios()
 
 
+_SERVER_THREADS: list[int] = []  # the thread budget this process's fork server started with
+
+
 def _start_fork_server(threads: int) -> None:
-    """Start this process's fork server (if it is not running) with the trials' thread budget
-    in its environment, so the libraries it preloads start with that many threads, and so does
-    every worker forked from it. This process's own environment is left as it was."""
+    """Start this process's fork server with the trials' thread budget in its environment, so
+    the libraries it preloads start with that many threads, and so does every worker forked
+    from it. A server started for another budget is stopped first (pools here run one after
+    another): workers forked from a server whose BLAS started with two threads, cut to one in
+    each worker, ran two at a time a quarter slower (`ara-sim bench batch`). This process's
+    own environment is left as it was."""
     from multiprocessing import forkserver
 
+    if _SERVER_THREADS and _SERVER_THREADS[0] != threads:
+        stop = getattr(forkserver._forkserver, "_stop", None)  # CPython's, 3.8 on
+        if stop is not None:
+            stop()
+            _SERVER_THREADS.clear()
     saved = {name: os.environ.get(name) for name in THREAD_VARIABLES}
     os.environ.update({name: str(threads) for name in THREAD_VARIABLES})
     try:
@@ -232,6 +243,8 @@ def _start_fork_server(threads: int) -> None:
                 os.environ.pop(name, None)
             else:
                 os.environ[name] = value
+    if not _SERVER_THREADS:
+        _SERVER_THREADS.append(threads)
 
 
 def _scenario_modules() -> list[str]:

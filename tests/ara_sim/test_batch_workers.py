@@ -70,3 +70,22 @@ def test_each_worker_keeps_to_its_share_of_the_cores():
         pool.shutdown(wait=True)
     assert all(s["lp"] == "1" for s in seen)
     assert all(s["blas"] == [1] for s in seen)  # numpy's BLAS (and any OpenMP) on one thread
+
+
+def test_a_pool_with_another_thread_budget_gets_a_fork_server_of_its_own():
+    from multiprocessing import forkserver
+
+    from ara_sim import batch
+
+    seen = {}
+    for threads in (2, 1):
+        pool = local_pool(1, threads=threads)
+        try:
+            seen[threads] = pool.submit(_threads_seen).result()
+        finally:
+            pool.shutdown(wait=True)
+        seen[threads]["server"] = forkserver._forkserver._forkserver_pid
+        assert batch._SERVER_THREADS == [threads]
+    assert seen[2]["server"] != seen[1]["server"]  # started again for the second budget
+    assert seen[1]["blas"] == [1] and seen[1]["lp"] == "1"
+    assert seen[2]["blas"] == [2] and seen[2]["lp"] == "2"

@@ -18,7 +18,8 @@ import shapely
 
 from controllers.arm_ik import ArmIK
 from controllers.hardware import Command, MagnetMode, Observation
-from controllers.inchworm import InchwormJump, JumpConfig
+from controllers.inchworm import InchwormJump
+from controllers.jump_config import JumpConfig
 from controllers.reach import IKReach
 from perception.boundary import from_plane_2d
 from perception.planes import RansacConfig

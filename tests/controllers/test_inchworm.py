@@ -7,8 +7,9 @@ from shapely.geometry import Polygon
 from controllers.arm_ik import ArmIK, pose_error
 from controllers.descent_line import descent_line
 from controllers.hardware import Command, MagnetMode
-from controllers.inchworm import InchwormJump, _offset, _onto_plane
+from controllers.inchworm import InchwormJump
 from controllers.kinematics import Foot, home_arm
+from controllers.poses import _offset, _onto_plane
 from controllers.reach import IK_SEEDS, IKReach
 from perception.boundary import to_plane_2d
 from planners.jump import Refusal, plan_jump

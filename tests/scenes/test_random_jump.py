@@ -1,4 +1,5 @@
-"""The jump-random reach envelopes and label (`scenes.random_jump`) against independent truths.
+"""The jump-random reach envelopes (`scenes.jump_reach`) and label (`scenes.random_jump`)
+against independent truths.
 
 A brute force over a grid of clamped and landing placements, each foot built as 3-D boxes and
 checked with the separating-axis test (none of the module's side views or stretches), and
@@ -14,15 +15,16 @@ import numpy as np
 import pytest
 
 from ara_sim.batch import trial_seed
+from scenes import jump_reach as jr
 from scenes import random_jump as rj
 
-A, B = rj.FOOT_LENGTH_M / 2, rj.FOOT_WIDTH_M / 2  # a foot's half length and half width
-M = rj.MARGIN_M
-Z0 = rj.START_TOP_M
+A, B = jr.FOOT_LENGTH_M / 2, jr.FOOT_WIDTH_M / 2  # a foot's half length and half width
+M = jr.MARGIN_M
+Z0 = jr.START_TOP_M
 EYE = np.eye(3)
-HOUSING = np.array([A, B, rj.HOUSING_TOP_M / 2])  # half sizes
-PILLAR = np.array([rj.PILLAR_RADIUS_M, rj.PILLAR_RADIUS_M, (rj.PILLAR_M - rj.HOUSING_TOP_M) / 2])
-PILLAR_MID = (rj.PILLAR_M + rj.HOUSING_TOP_M) / 2  # sole to the pillar's middle
+HOUSING = np.array([A, B, jr.HOUSING_TOP_M / 2])  # half sizes
+PILLAR = np.array([jr.PILLAR_RADIUS_M, jr.PILLAR_RADIUS_M, (jr.PILLAR_M - jr.HOUSING_TOP_M) / 2])
+PILLAR_MID = (jr.PILLAR_M + jr.HOUSING_TOP_M) / 2  # sole to the pillar's middle
 TOL = 1e-9
 
 
@@ -66,7 +68,7 @@ def _placements_ok(draw, x, yc, c_yaw, up, yl, l_yaw) -> np.ndarray:
     side = np.array([0.0, 1.0, 0.0])
     face = np.array([ascent, side, normal])
     edge = np.array([draw.gap_m, 0.0, Z0 + draw.height_m])
-    hx, hy = rj.START_HALF_M
+    hx, hy = jr.START_HALF_M
     c_axes, l_axes = _yawed(EYE, c_yaw), _yawed(face, l_yaw)
     ok = np.ones(len(x), dtype=bool)
     for sx in (-1, 1):
@@ -80,12 +82,12 @@ def _placements_ok(draw, x, yc, c_yaw, up, yl, l_yaw) -> np.ndarray:
             ok &= np.abs(across) <= draw.width_m / 2 - M + TOL
     base = edge + up[:, None] * ascent + yl[:, None] * side
     landing = (
-        (base + rj.HOUSING_TOP_M / 2 * normal, l_axes, HOUSING),
+        (base + jr.HOUSING_TOP_M / 2 * normal, l_axes, HOUSING),
         (base + PILLAR_MID * normal, face, PILLAR),  # the pillar's prism keeps to the face's axes
     )
     zeros = np.zeros_like(x)
     others = (
-        (np.stack([x, yc, zeros + Z0 + rj.HOUSING_TOP_M / 2], axis=1), c_axes, HOUSING),
+        (np.stack([x, yc, zeros + Z0 + jr.HOUSING_TOP_M / 2], axis=1), c_axes, HOUSING),
         (np.stack([x, yc, zeros + Z0 + PILLAR_MID], axis=1), EYE, PILLAR),
         (np.array([[-hx, 0.0, Z0 / 2]]), EYE, np.array([hx + M, hy + M, Z0 / 2 + M])),  # slab
     )
@@ -99,13 +101,13 @@ def _pillar_distance(draw, x, yc, up, yl) -> np.ndarray:
     a = np.radians(draw.angle_deg)
     landing = np.stack(
         [
-            draw.gap_m + up * np.cos(a) - rj.PILLAR_M * np.sin(a),
+            draw.gap_m + up * np.cos(a) - jr.PILLAR_M * np.sin(a),
             yl,
-            Z0 + draw.height_m + up * np.sin(a) + rj.PILLAR_M * np.cos(a),
+            Z0 + draw.height_m + up * np.sin(a) + jr.PILLAR_M * np.cos(a),
         ],
         axis=1,
     )
-    clamped = np.stack([x, yc, np.full_like(x, Z0 + rj.PILLAR_M)], axis=1)
+    clamped = np.stack([x, yc, np.full_like(x, Z0 + jr.PILLAR_M)], axis=1)
     return np.linalg.norm(landing - clamped, axis=1)
 
 
@@ -162,7 +164,7 @@ TARGETS = [
 @pytest.mark.parametrize("target", TARGETS)
 def test_nearest_pair_is_valid_and_no_grid_placement_is_nearer(target):
     draw = _draw(**target)
-    p = rj.nearest_placement(draw)
+    p = jr.nearest_placement(draw)
     one = [np.array([v]) for v in (*p.clamped_xy, p.landing_up_m, p.landing_y_m)]
     # the module's pair is a real placement (the brute force's own checks) at its reach
     assert _placements_ok(
@@ -215,7 +217,7 @@ def test_wall_just_inside_and_outside_honest_reach(height, reach, reason):
     # a wall: the landing pillar points back at the slab, PILLAR_M out from the wall; with
     # the landing centre PILLAR_M - height up the wall (inside the 1 m face) the two pillar
     # tops are level, gap - PILLAR_M + B + M apart
-    gap = reach + rj.PILLAR_M - (B + M)
+    gap = reach + jr.PILLAR_M - (B + M)
     lab = rj.label(_draw(angle_deg=90.0, gap_m=gap, height_m=height))
     assert lab.reach_m == pytest.approx(reach, abs=1e-6)
     assert lab.reason == reason and not lab.feasible
@@ -232,7 +234,7 @@ PINNED = [(INSIDE_M, rj.REASON_WITHIN), (INSIDE_M + 0.006, rj.REASON_BAND)]
 @pytest.mark.parametrize("reach, reason", PINNED)
 def test_level_target_just_inside_and_outside_pinned_reach(height, reach, reason):
     # the landing centre A + M beyond the gap: the pillars 2 (A + M) + gap apart along x
-    gap = np.sqrt(reach**2 - rj.BESIDE_M**2 - height**2) - 2 * (A + M)
+    gap = np.sqrt(reach**2 - jr.BESIDE_M**2 - height**2) - 2 * (A + M)
     lab = rj.label(_draw(angle_deg=0.0, gap_m=gap, height_m=height))
     assert lab.pinned_reach_m == pytest.approx(reach, abs=1e-9)
     assert lab.reason == reason and lab.feasible is (reason == rj.REASON_WITHIN)
@@ -243,14 +245,14 @@ def test_wall_pinned_reach_in_closed_form(gap, height):
     # the nearest pinned pillar top is level with the clamped foot's unless that needs a foot
     # below the wall's lowest landing; landings are tried 2 mm apart up the wall
     lab = rj.label(_draw(angle_deg=90.0, gap_m=gap, height_m=height))
-    up = min(max(rj.PILLAR_M - height, A + M), 1.0 - (A + M))  # foot centre up the wall
-    landing = np.array([gap - rj.PILLAR_M, 0.0, Z0 + height + up])
-    clamped = np.array([-(A + M), rj.BESIDE_M, Z0 + rj.PILLAR_M])
+    up = min(max(jr.PILLAR_M - height, A + M), 1.0 - (A + M))  # foot centre up the wall
+    landing = np.array([gap - jr.PILLAR_M, 0.0, Z0 + height + up])
+    clamped = np.array([-(A + M), jr.BESIDE_M, Z0 + jr.PILLAR_M])
     assert lab.pinned_reach_m == pytest.approx(np.linalg.norm(landing - clamped), abs=2e-3)
 
 
 def test_a_face_with_no_room_for_a_foot_has_no_placement():
-    assert rj.nearest_placement(_draw(length_m=0.2)) is None
+    assert jr.nearest_placement(_draw(length_m=0.2)) is None
     assert rj.label(_draw(length_m=0.2)).reason == "target too small for the robot"
 
 
@@ -291,16 +293,16 @@ def test_within_reach_draws_have_a_valid_pair_inside_the_arms_span(drawn):
     assert len(within) > 100
     for draw in within:
         # the honest pair: a real placement by the brute force's 3-D checks, inside the span
-        p = rj.nearest_placement(draw)
+        p = jr.nearest_placement(draw)
         one = [np.array([v]) for v in (*p.clamped_xy, p.landing_up_m, p.landing_y_m)]
         assert _placements_ok(
             draw, one[0], one[1], p.clamped_yaw_deg, one[2], one[3], p.landing_yaw_deg
         )[0]
         assert _pillar_distance(draw, *one)[0] <= inside
         # the pinned pair, where the first draw's gap came from, is inside it too
-        q = rj.pinned_placement(draw)
+        q = jr.pinned_placement(draw)
         one = [np.array([v]) for v in (*q.clamped_xy, q.landing_up_m, q.landing_y_m)]
-        assert q.clamped_xy == (-(A + M), rj.BESIDE_M) and q.landing_y_m == 0.0
+        assert q.clamped_xy == (-(A + M), jr.BESIDE_M) and q.landing_y_m == 0.0
         assert _pillar_distance(draw, *one)[0] <= inside
 
 

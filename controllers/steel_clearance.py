@@ -1,6 +1,6 @@
 """How far a foot is from the steel the robot knows, and from the other foot: a carry's checks.
 
-A carry's path (`controllers.inchworm`) is checked at sampled poses of the swinging foot: its
+A carry's path (`controllers.jump_paths`) is checked at sampled poses of the swinging foot: its
 housing, sampled at its corners, edge midpoints and face centres, must stay out of the known
 steel (the base surface and the target, each a solid below its face within its outline, 5 cm
 more all round), above the lowest known steel, and clear of the other foot's housing and the

@@ -34,7 +34,7 @@ class State(enum.Enum):
     DONE = "done"
 
 
-# Fig. 5.4 letters for the jump's phases (controllers.inchworm.Phase values)
+# Fig. 5.4 letters for the jump's phases (controllers.jump_config.Phase values)
 FIG_5_4 = {
     "drive": "P_conv",
     "clamp": "a",

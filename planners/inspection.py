@@ -8,24 +8,27 @@ robot drives each leg with one foot leading (`controllers.steer.LineDrive`), and
 
 - at a dead end (the next leg comes straight back): it drives as far as its footprint stays on
   the steel, then drives back the other way, the other foot leading;
-- at a turn: by a pivot step (`controllers.pivot.PivotStep`) about the foot it stops on the
-  node: the other foot swings round to the next leg, either ahead (the robot keeps its leading
-  foot) or behind. Which foot, and which side, is the first candidate whose stop pose and final
-  pose both keep the whole footprint on the steel (`planners.free_space.FreeSpace`) and whose
-  swing is within the yaw joints' range; candidates that leave the camera (front) foot leading
-  come first. The base may stop up to `EARLY_M` short of the node where the steel ends at it,
-  or pivot where it stands a little past it; the swing is aimed (`aim_landing`) so the foot
-  lands on the next member's centre line from where the base stands, and the executor aims it
-  again from where the base really is. Where no pivot lands on a dead end that is one bar with
-  the member straight across the junction (an arm of a cross's or a T's through bar, an I's
-  flange or a K's main bar too short to land on), the turn is onto that bar's line through the
-  two members' far ends (a short member's own graph nodes gave its direction to 15 degrees),
-  the swing landing on the member across and the base foot then leading into the dead end;
-  that bar's legs are moved onto the line. Where no pivot reaches the next member even so (a
-  stub shorter than the robot, with no member across or one too short as well), the robot
-  leaves it to the camera and goes on where the route comes back to that node, turning where
-  that member's line crosses its own; the plan lists such legs as `skipped` (also a stub no
-  pivot reaches at the route's end, which then ends before it).
+- at a turn: by a pivot step (`controllers.pivot.PivotStep`) about the foot it stops on the node:
+  the other foot swings round to the next leg, either ahead (the robot keeps its leading foot) or
+  behind. Which foot, and which side, is the first candidate whose stop pose and final pose both
+  keep the whole footprint on the steel (`planners.free_space.FreeSpace`) and whose swing is
+  within the yaw joints' range; candidates that leave the camera (front) foot leading come first.
+  The base may stop up to `EARLY_M` short of the node where the steel ends at it, or pivot where
+  it stands a little past it; the swing is aimed (`aim_landing`) so the foot lands on the next
+  member's centre line from where the base stands, and the executor aims it again from where the
+  base really is. A base stopped short that way stands off the next member's line (at a truss
+  corner, 13 cm short, it stood 9.6 cm off the diagonal beyond and the drive along it was stopped
+  at the edge): more than `SEAT_M` off, it is set onto the line too by a second pivot about the
+  foot that just landed (`_seat`). Where no pivot lands on a dead end that is one bar with the
+  member straight across the junction (an arm of a cross's or a T's through bar, an I's flange or
+  a K's main bar too short to land on), the turn is onto that bar's line through the two members'
+  far ends (a short member's own graph nodes gave its direction to 15 degrees), the swing landing
+  on the member across and the base foot then leading into the dead end; that bar's legs are moved
+  onto the line. Where no pivot reaches the next member even so (a stub shorter than the robot,
+  with no member across or one too short as well), the robot leaves it to the camera and goes on
+  where the route comes back to that node, turning where that member's line crosses its own; the
+  plan lists such legs as `skipped` (also a stub no pivot reaches at the route's end, which then
+  ends before it).
 
 Frame: the map frame the route is given in (metres, radians). The robot starts with its front
 foot at `front` and its rear foot at `rear`, and first moves along its own axis onto the route's
@@ -50,6 +53,11 @@ JUNCTION_M = 0.3  # the route is back at a junction when a leg starts this close
 PAST_NODE_M = 0.15  # a foot already this far past a turn's node pivots where it stands
 EARLY_M = 0.15  # a base foot may stop this far short of a turn's node (1 cm steps)
 STUB_M = 0.8  # a route that ends in a stub no pivot reaches, this short, ends before it
+# a pivot's base foot this far off the next member's centre line is set onto it by a second
+# pivot (`_seat`): 0.18 m of wheels and array on a 0.26 m member have 4 cm either side; the
+# default spans' pivots stood 1.2-3.9 cm off and the trailing foot drove onto the line, seed
+# 8's base stopped 13 cm short of a truss corner stood 9.6 cm off the diagonal beyond it
+SEAT_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -386,6 +394,10 @@ def plan_inspection(
                 drive(lead, d, base_dist, a)
                 actions.append(Pivot(base, angle, robot.feet[base].copy(), b.copy(), d_next.copy()))
                 robot.feet[robot.other(base)] = new_pos
+                seat = _seat(robot, base, b, d_next, valid)
+                if seat is not None:  # the base foot stopped short: set onto the line too
+                    actions.append(seat[0])
+                    robot.feet[base] = seat[1]
                 break
             # no pivot reaches the next member (a stub shorter than the robot, say): leave it
             # to the camera and go on with the route where it comes back to this node
@@ -521,6 +533,29 @@ def _onto_line(legs, far: np.ndarray, end: np.ndarray, tol_m: float = 0.12) -> N
             new[k][1] = x
             new[k + 1][0] = x.copy()
     legs[:] = [(a, b) for a, b in new]
+
+
+def _seat(robot, base: str, node: np.ndarray, d_next: np.ndarray, valid):
+    """After a pivot about `base` that landed the other foot on the next member's centre line
+    (through `node` along `d_next`): where the base foot stands more than `SEAT_M` off that
+    line (it stopped short of the node), a second pivot about the landed foot that sets the
+    base onto the line too, the robot then straight along the member: (that pivot, where the
+    base foot lands); None where the base is near enough, the line is out of reach, or the
+    seated pose leaves the steel."""
+    landed = robot.feet[robot.other(base)]
+    at = robot.feet[base]
+    n = np.array([-d_next[1], d_next[0]])
+    if abs(float((at - node) @ n)) <= SEAT_M:
+        return None
+    before = _unit(at - landed)
+    to = aim_landing(landed, node, d_next, before)
+    if to is None:
+        return None
+    angle = _angle(before, to)
+    if abs(angle) > MAX_SWING_RAD or not valid(landed + 0.5 * SPACING_M * to, to):
+        return None
+    pivot = Pivot(robot.other(base), angle, landed.copy(), node.copy(), d_next.copy())
+    return pivot, landed + SPACING_M * to
 
 
 def _turn(robot, lead, trail, node, d, d_next, valid, need_lead=None):

@@ -12,6 +12,7 @@ import pytest
 import shapely
 from shapely.geometry import Polygon
 
+from planners.footprint import Footprint
 from planners.free_space import FreeSpace
 from planners.inspection import Drive, aim_landing, legs_from_route, plan_inspection
 from planners.route import inspection_route
@@ -55,9 +56,9 @@ def _foot(centre, heading):
     return Polygon([(centre[0] + c * x - s * y, centre[1] + s * x + c * y) for x, y in corners])
 
 
-def _replay(plan):
+def _replay(plan, front=(0.0, 0.0), rear=(-SPAN, 0.0)):
     """Both feet after every action, from the actions alone: [(front, rear), ...]."""
-    feet = {"front": np.array([0.0, 0.0]), "rear": np.array([-SPAN, 0.0])}
+    feet = {"front": np.asarray(front, float), "rear": np.asarray(rear, float)}
     states = [dict(feet)]
     for a in plan.actions:
         if isinstance(a, Drive):
@@ -143,3 +144,52 @@ def test_aimed_landing_is_where_the_span_circle_meets_the_next_centre_line():
         assert np.linalg.norm(landing - expected) < 1e-4
     # a line farther than the span cannot be reached
     assert aim_landing(base, base + np.array([0.0, 0.6]), np.array([1.0, 0.0]), direction) is None
+
+
+def test_a_base_foot_stopped_short_of_a_truss_corner_is_set_onto_the_diagonal_too():
+    """A truss corner (bridge-span seed 8): down a 26 cm transverse member, rear foot leading,
+    onto the 26 cm diagonal leaving the corner at 41.7 deg, the steel ending 12.5 cm beyond the
+    member's centre line (a map's edge half a centimetre in). The base foot turning at the
+    corner sweeps its corner past that end, so it stops short of the node, and the swing lands
+    the other foot on the diagonal's line with the base 6-10 cm off it (seed 8: the drive along
+    the diagonal was stopped at its edge). Truth: the exact polygons and the diagonal's true
+    centre line; when the drive along it begins, both feet stand within 4 cm of that line (the
+    wheels and array, 18 cm, on the 26 cm member) with their arrays and wheels on the steel."""
+    x0, h, end = -0.65, 1.19, -0.775
+    corner, far = np.array([x0, 0.0]), np.array([x0 + 1.337, h])
+    diagonal = shapely.LineString([corner, far]).buffer(0.13, cap_style="flat")
+    steel = shapely.union_all(
+        [
+            shapely.box(end, -0.15, 1.5, 0.15),  # the chord
+            shapely.box(end, -0.15, x0 + 0.13, h + 0.15),  # the transverse member
+            diagonal,
+            shapely.box(far[0] - 0.13, -0.15, far[0] + 0.13, h + 0.15),
+        ]
+    ).intersection(shapely.box(end, -0.15, 2.0, h + 0.15))
+    footprint = Footprint(0.16, 0.16, wheel_dx_m=0.0, wheel_dy_m=0.08, margin_m=0.01)
+    start = (np.array([x0, 1.6]), np.array([x0, 1.1]))  # front, rear: the rear leads down
+    points = np.array([start[1], corner, far])
+    plan = plan_inspection(
+        points, FreeSpace(steel, footprint=footprint), front=start[0], rear=start[1]
+    )
+    states = _replay(plan, *start)
+    u = (far - corner) / np.linalg.norm(far - corner)
+    along = next(
+        k for k, a in enumerate(plan.actions) if isinstance(a, Drive) and a.direction @ u > 0.99
+    )
+    feet = states[along]  # before the drive along the diagonal
+    for name in ("front", "rear"):
+        rel = feet[name] - corner
+        off = abs(float(u[0] * rel[1] - u[1] * rel[0]))
+        assert off < 0.04, f"{name} foot {off:.3f} m off the diagonal's centre line"
+        arm = feet["front"] - feet["rear"]  # each foot along the arm once it has aligned
+        heading = math.atan2(arm[1], arm[0])
+        c, s = math.cos(heading), math.sin(heading)
+        ex, ey = np.array([c, s]), np.array([-s, c])
+        p = feet[name]
+        array = Polygon([p + a * 0.09 * ex + b * 0.045 * ey for a, b in _CORNERS])
+        assert steel.contains(array)
+        assert all(steel.contains(shapely.Point(*(p + w * 0.08 * ey))) for w in (1.0, -1.0))
+
+
+_CORNERS = ((1, 1), (-1, 1), (-1, -1), (1, -1))

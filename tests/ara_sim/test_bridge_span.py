@@ -12,17 +12,21 @@ import pytest
 import shapely
 
 from ara_sim import ConfigError
+from ara_sim.backends import make_backend
 from ara_sim.camera import structure_cloud
 from ara_sim.scenarios import RunOptions, all_scenarios
 from ara_sim.scenarios.bridge_parts import SPACING_M, STANDOFF_M, plan_part, reseat_pivot
 from ara_sim.scenarios.bridge_span import SpanRun, _part_under, _part_view, run_bridge_span
 from ara_sim.scenarios.bridge_splice import onto_seen
-from ara_sim.scenarios.inspect import WHEEL_AND_ARRAY
+from ara_sim.scenarios.inspect import CAMERA_HZ, WHEEL_AND_ARRAY
+from ara_sim.scenarios.jumps import fault_config
 from ara_sim.sim_backend import SimBackend, SimConfig
 from controllers.arm_ik import ArmIK
 from controllers.hardware import Command, FootState, MagnetMode, Observation
+from controllers.kinematics import Foot
 from controllers.reach import IKReach
 from controllers.safety import GuardConfig, Guarded, SafetyGuard
+from controllers.steer import RobotPose
 from perception.boundary import to_plane_2d
 from planners.free_space import FreeSpace
 from planners.inspection import Drive, aim_landing
@@ -468,3 +472,61 @@ def test_a_map_no_route_plans_on_is_scanned_again_a_few_times_then_the_run_stops
         else:
             assert run.failed and "no structure in the map" in run.reason
             assert len(calls) == MAX_REMAPS + 1
+
+
+def test_every_drive_of_seed_8s_first_part_starts_with_both_feet_on_its_members_centre_line():
+    """Seed 8's first part, planned on its scan from where the robot settles: at the truss
+    corner the rear foot stopped 13 cm short of the node and the swing landed the robot 9.6 cm
+    off the diagonal beyond (the edge guard then stopped the drive along it 0.24 m short of
+    its goal). Truth: the part's true bars; replayed from the plan's actions alone, both feet
+    stand within 4 cm of the true centre line of the member each drive runs along (0.18 m of
+    wheels and array on a 0.26 m member) when the drive begins."""
+    seed = 8
+    spec = build_bridge(seed)
+    config = replace(fault_config(RunOptions(seed=seed)), camera_rate_hz=CAMERA_HZ)
+    backend = make_backend(None, spec, config)  # as the scenario starts
+    obs = backend.read()
+    pos, rot = backend.twin.foot_pose(0)
+    yaw = float(np.arctan2(rot[1, 0], rot[0, 0]))
+    pose = RobotPose()
+    pose.update(obs)
+    points = structure_cloud(_part_view(spec, 0, pos, yaw), seed=seed * 16 + 1)
+    plan = plan_part(points, seed, pose.foot(Foot.REAR)[:2], last=False)["plan"]
+    c, s = np.cos(yaw), np.sin(yaw)
+    rot2 = np.array([[c, -s], [s, c]])
+    part = set(spec.truth.extras["parts"][0]["bars"])
+    bars = [
+        (np.asarray(b.p0, float), np.asarray(b.p1, float)) for b in spec.truth.bars if b.id in part
+    ]
+
+    def off(line, p) -> float:  # a map-frame point's distance from a true bar's centre line
+        p0, p1 = line
+        u = (p1 - p0) / np.linalg.norm(p1 - p0)
+        r = pos[:2] + rot2 @ p - p0
+        return abs(float(u[0] * r[1] - u[1] * r[0]))
+
+    feet = {"front": np.zeros(2), "rear": pose.foot(Foot.REAR)[:2].copy()}
+    drives = 0
+    for k, a in enumerate(plan.actions):
+        if isinstance(a, Drive):
+            d = rot2 @ a.direction
+            along = [
+                b
+                for b in bars
+                if abs(float(d @ (b[1] - b[0]))) > 0.99 * np.linalg.norm(b[1] - b[0])
+            ]
+            member = min(along, key=lambda b: off(b, a.goal))
+            for name in ("front", "rear"):
+                assert off(member, feet[name]) < 0.04, f"{name} foot before action {k}"
+            lead, other = a.lead, "rear" if a.lead == "front" else "front"
+            feet[lead] = a.goal
+            feet[other] = a.goal - SPACING_M * a.direction
+            drives += 1
+        else:
+            other = "rear" if a.base == "front" else "front"
+            rel = feet[other] - feet[a.base]
+            ca, sa = np.cos(a.angle_rad), np.sin(a.angle_rad)
+            feet[other] = feet[a.base] + np.array(
+                [ca * rel[0] - sa * rel[1], sa * rel[0] + ca * rel[1]]
+            )
+    assert drives >= 20

@@ -31,12 +31,27 @@ the run stops.
 
 Seeds 0 and 6 of the default span used to stop on part 1 right after the jump: the re-seat
 straightened the arm the jump had left bent (joints 3 and 4 at +-0.6 rad) about the measured
-joint 1, which set the rear foot 7 cm across the chord and the robot 6 deg off the span, and
-the edge guard refused the part's first transverse drive twice. A pivot now swings its foot
-from where it stands (`controllers.pivot`). Seeds 0-7, 10 and 11 complete (coverage 1.0 on
-every part). Where it still stops, with no fall and no safety violation: seed 8 on part 0 (a
-drive along a diagonal the guard stops 0.24 m short of its goal) and seed 9 (the splice jump
-refused: no foot placement on the target ahead).
+joint 1, which set the rear foot 7 cm across the chord and the robot 6 deg off the span, and the
+edge guard refused the part's first transverse drive twice. A pivot now swings its foot from
+where it stands (`controllers.pivot`). Seed 8 used to stop on part 0: coming down the first
+transverse member to the truss corner, the rear foot's turn there would have swept its corner
+past the mapped end of the steel, so it stopped 13 cm short of the node, and the swing (aimed
+onto the diagonal's line) left the robot 11 deg off the diagonal with the rear foot 9.6 cm off
+its centre line; the edge guard stopped the drive along it 0.24 m short of its goal (the map's
+centre lines were right: the diagonal's within 1.1 cm and 0.4 deg of the truth). Such a base
+foot is now set onto the line too by a second pivot (`planners.inspection`, `SEAT_M`); seed 8
+completes.
+
+Measured on this machine (`ara-sim run`, two BLAS threads): seeds 0, 1, 3, 4, 6, 7, 8, 9, 10 and
+11 complete (coverage 1.0 on every part, no fall, no safety violation, no guard intervention).
+Seeds 2 and 5 stop safely at the splice, as on main result for result (their part-0 plans are
+main's): seed 2's jump is refused (no foot placement on the target ahead: lined up 1.6 cm and
+0.5 deg off the next chord's centre line, yet on the target as seen no foot along the heading
+fits with the 3 cm landing margin anywhere within 8 cm of the front foot's line), seed 5's
+aborts (the base foot losing its grip, the swing foot set down again). Session 7's machine gave
+other results at the splice (2 and 5 completed, 9 was refused as 2 is here; here 9 completes, on
+main and on the commit that reported it too): the splice jump is where these runs turn on small
+differences of arithmetic.
 """
 
 from __future__ import annotations

@@ -8,7 +8,8 @@ robot's path (the ground beside a narrow member is level with it within a bar th
 where the part's structure map says the steel ends (the frame put the splice's edge up to 3 cm
 too far, and a gathered foot stood on the bearing beyond); the target is the nearest surface
 ahead across a path as wide as a foot (the plain mission's 0.6 m path takes the ground or a
-bearing between the members).
+bearing between the members) that is not level with the base (the ground, 1-2 cm below a flat
+bar, seen through the splice gap reached into that path nearer than the next part: `_level`).
 
 A plan with a landing beyond what the camera saw of the target (`planners.jump` takes a target
 that runs out of view to continue as wide as it was, a splice's transverse member included)
@@ -65,6 +66,15 @@ def _base_on_path(surfaces, ahead_m: tuple[float, float] = (0.1, 0.9), tol_m: fl
     return best
 
 
+def _level(surface, tol_m: float = 0.02) -> bool:
+    """A level surface through z = 0 (base frame), within a bar's thickness: the steel the
+    robot stands on, or the ground beside a flat bar, never the next part across the splice
+    (seed 2: a plane 6 mm down that held the ground beside the chord and what the camera saw of
+    it through the 2 cm splice gap reached 5 mm nearer along the path than the next part, 7 cm
+    up, and was taken as the target; no foot fitted on it along the path, the jump refused)."""
+    return bool(surface.normal[2] >= np.cos(np.radians(10)) and abs(surface.origin[2]) < tol_m)
+
+
 def _cut(surface, x_max: float):
     """The level `surface` without what lies beyond x = `x_max` (base frame)."""
     box = np.array([[-5.0, -5.0, 0.0], [x_max, -5.0, 0.0], [x_max, 5.0, 0.0], [-5.0, 5.0, 0.0]])
@@ -94,7 +104,8 @@ class SpliceJump(JumpMission):
     def _pick(self, surfaces):
         """The base: the level surface with the most steel under the robot's path just ahead,
         cut at `base_end_m`; the target: the nearest candidate along a foot-wide path
-        (`choose_target`). No base, no target: the mission then refuses."""
+        (`choose_target`) that is not level with the base (`_level`), a level one only where
+        there is none. No base, no target: the mission then refuses."""
         base = _base_on_path(surfaces)
         self._base_seen = base is not None
         if base is None:
@@ -103,7 +114,10 @@ class SpliceJump(JumpMission):
         others = [s for s in surfaces if s is not base]
         if self.base_end_m is not None:
             base = _cut(base, self.base_end_m)
-        self._target = choose_target(others, path_half_width_m=FOOT_WIDTH_M / 2)
+        across = [s for s in others if not _level(s)]  # a span with no step: the level ones
+        self._target = choose_target(across, path_half_width_m=FOOT_WIDTH_M / 2) or choose_target(
+            others, path_half_width_m=FOOT_WIDTH_M / 2
+        )
         return base, self._target
 
     def update(self, obs: Observation) -> Command:

@@ -17,7 +17,7 @@ from ara_sim.camera import structure_cloud
 from ara_sim.scenarios import RunOptions, all_scenarios
 from ara_sim.scenarios.bridge_parts import SPACING_M, STANDOFF_M, plan_part, reseat_pivot
 from ara_sim.scenarios.bridge_span import SpanRun, _part_under, _part_view, run_bridge_span
-from ara_sim.scenarios.bridge_splice import onto_seen
+from ara_sim.scenarios.bridge_splice import SpliceJump, onto_seen
 from ara_sim.scenarios.inspect import CAMERA_HZ, WHEEL_AND_ARRAY
 from ara_sim.scenarios.jumps import fault_config
 from ara_sim.sim_backend import SimBackend, SimConfig
@@ -530,3 +530,38 @@ def test_every_drive_of_seed_8s_first_part_starts_with_both_feet_on_its_members_
                 [ca * rel[0] - sa * rel[1], sa * rel[0] + ca * rel[1]]
             )
     assert drives >= 20
+
+
+def _level_surface(steel: shapely.Polygon, z: float) -> Surface:
+    """A level seen surface at height z whose outline is `steel` (base frame x, y)."""
+    normal, origin = np.array([0.0, 0.0, 1.0]), np.array([*steel.centroid.coords[0], z])
+    ring = np.asarray(steel.exterior.coords)
+    xy = to_plane_2d(np.c_[ring, np.full(len(ring), z)], origin, normal)
+    return Surface(normal, origin, shapely.Polygon(xy), 1000)
+
+
+def test_the_splice_target_is_the_next_part_not_the_ground_seen_through_the_gap():
+    """Bridge-span seed 2 at its line-up: besides the member the robot stands on (z = 0, its
+    end 0.77 m ahead) and the next part 7 cm up beyond the 2 cm splice gap, the frame held a
+    plane 6 mm down (the ground beside the chord and the end of the part's transverse member
+    beside it) whose sliver seen through the gap reached into the robot's foot-wide path 5 mm
+    nearer than the next part; it was taken as the target, no foot fitted on it along the
+    path, and the jump was refused. Truth: the surfaces as built here; the target is the next
+    part's, the one a foot fits on ahead of the robot."""
+    base = _level_surface(shapely.box(-0.3, -0.13, 0.77, 0.13), 0.003)
+    ground = _level_surface(
+        shapely.union_all(
+            [shapely.box(0.42, -0.93, 2.06, -0.13), shapely.box(0.781, -0.14, 0.801, -0.029)]
+        ),
+        -0.006,
+    )
+    part = _level_surface(shapely.box(0.786, -0.138, 2.006, 0.802), 0.078)
+    mission = SpliceJump(0.02, base_end_m=STANDOFF_M - 0.01)
+    picked_base, target = mission._pick([ground, base, part])
+    assert picked_base is not None and abs(float(picked_base.origin[2]) - 0.003) < 1e-9
+    assert target is part
+    ahead = _pose(1.2, 0.0, 0.078)
+    assert target.foot_fits(ahead, 0.03)
+    # a span with no step: the level surface ahead is the target all the same
+    flat = _level_surface(shapely.box(0.79, -0.138, 2.006, 0.802), 0.0)
+    assert mission._pick([base, flat])[1] is flat

@@ -44,14 +44,14 @@ completes.
 
 Measured on this machine (`ara-sim run`, two BLAS threads): seeds 0, 1, 3, 4, 6, 7, 8, 9, 10 and
 11 complete (coverage 1.0 on every part, no fall, no safety violation, no guard intervention).
-Seeds 2 and 5 stop safely at the splice, as on main result for result (their part-0 plans are
-main's): seed 2's jump is refused (no foot placement on the target ahead: lined up 1.6 cm and
-0.5 deg off the next chord's centre line, yet on the target as seen no foot along the heading
-fits with the 3 cm landing margin anywhere within 8 cm of the front foot's line), seed 5's
-aborts (the base foot losing its grip, the swing foot set down again). Session 7's machine gave
-other results at the splice (2 and 5 completed, 9 was refused as 2 is here; here 9 completes, on
-main and on the commit that reported it too): the splice jump is where these runs turn on small
-differences of arithmetic.
+Seeds 2 and 5 stop safely in the splice jump: seed 5's aborts (the base foot losing its grip,
+the swing foot set down again), as on main. Seed 2's was refused on main (no foot placement on
+the target ahead): the target taken was a plane 6 mm down, the ground beside the chord, whose
+sliver seen through the splice gap reached into the path 5 mm nearer than the next part; the
+target is now never level with the base where another is seen (`bridge_splice._level`), and seed
+2's jump is planned and aborts as seed 5's does. Session 7's machine gave other results at the
+splice (2 and 5 completed, 9 was refused; here 9 completes, on main and on the commit that
+reported it too): the splice jump is where these runs turn on small differences of arithmetic.
 """
 
 from __future__ import annotations

@@ -233,7 +233,7 @@ class InchwormJump(SwingMotion, CarryPaths, JumpRecovery):
                 self._lift_off = self._swing_in_base(self._q)
                 self._enter(Phase.LIFT, obs)
                 self._lifted_more = False
-                self._start_segment(_offset(self._lift_off, cfg.lift_m), obs)
+                self._start_segment(_offset(self._lift_off, self._lift_height()), obs)
             return self._cmd(self._q)
         if p in (Phase.LIFT, Phase.TRANSFER, Phase.APPROACH, Phase.DESCEND):
             return self._swing(obs)
@@ -271,6 +271,34 @@ class InchwormJump(SwingMotion, CarryPaths, JumpRecovery):
                 self._enter(Phase.DONE, obs)
             return self._cmd(self._q)
         return self._cmd()
+
+    def _lift_height(self) -> float:
+        """How far [m] the lift goes up along the lift-off's normal: `lift_m`, or where the IK
+        cannot reach that with the lift-off's orientation, the highest of `lift_m` times 5/6,
+        4/6, .. 1/6 it reaches within `track_lag_m` / `track_lag_rad` (`ArmIK.reach` from the
+        lift-off joints); none: `lift_m` as before.
+
+        A lift's end pose beyond the arm's reach is never reached, its segment waits out
+        `segment_timeout_s`: jump-random 935298437's step-3 lift, the rear foot off the slab
+        with the front clamped on a steep wall and the arm stretched, got 39 of its 60 mm up
+        and settled 3.0 mm and 0.5 deg off its reference (over the 3 mm tracking lag, so the
+        reference stayed there 12 s); the IK run to convergence from 62 starts gets no nearer
+        than 6.4 mm and 0.05 rad to the 60 mm pose, 2.0 mm to the 41 mm one (the posture
+        weight, the speed limit and gravity play no part: the lag is the IK's own model's).
+        """
+        cfg = self.cfg
+        for k in range(6, 0, -1):
+            h = cfg.lift_m * k / 6
+            r = self.ik.reach(
+                self._q,
+                self.swing.other,
+                _offset(self._lift_off, h),
+                tolerance_m=cfg.track_lag_m,
+                tolerance_rad=cfg.track_lag_rad,
+            )
+            if r.reachable:
+                return h
+        return cfg.lift_m
 
     def _flat_joints(self) -> np.ndarray:
         """Joints with the last-landed foot flat beside the other: same plane, yaw kept."""

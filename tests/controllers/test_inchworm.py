@@ -369,3 +369,74 @@ def test_a_descent_line_short_of_the_approach_height_still_ends_a_transfer(ik):
         if land.reachable:
             line = descent_line(ik, Foot.REAR, target, land.q, jump.cfg.clearance_m, 0.02)
             assert line[0].height_m < jump.cfg.approach_m
+
+
+# jump-random seed 935298437's step 3 as measured at its lift-off: the front foot clamped on a
+# steep wall, the rear lifting off the slab, the arm stretched
+_STRETCHED_LIFT_OFF = [-0.84374, 1.83275, -0.40477, -0.88396, -0.89542, 1.15805]
+
+
+def _lift_run(ik, q0) -> tuple[InchwormJump, float, np.ndarray]:
+    """The rear foot's lift from joints `q0` (the front clamped), the servos following every
+    command exactly; the carry after it is not planned (the lift's end is what is measured).
+    Returns the jump, the lift's duration [s] and the joints it ended at."""
+    from dataclasses import replace
+
+    from controllers.hardware import Observation
+    from controllers.jump_config import Phase
+
+    plan = replace(_walk_plan([("rear", _level_pose(-0.4, 0.0), 0)]), drive_m=0.0)
+    jump = InchwormJump(plan, 0.02, ik)
+    jump._plan_transfer = list  # no joint-space carry: the Cartesian one, not run here
+    jump._via_pose = lambda: jump._swing_in_base(jump._q)
+    jump._surface_clearance = lambda pose: 1.0  # no surface beside the foot
+    jump.phase, jump._t0, jump._clamp_force = Phase.RELEASE, 0.0, 1500.0
+    jump.modes = [MagnetMode.TOUCHED, MagnetMode.RELEASED]
+    q, t = np.array(q0, float), 1.0  # the release's waits are over
+    t_lift = None
+    while t < 30.0:
+        feet = (_foot(MagnetMode.TOUCHED, 0.0, 1500.0), _foot(MagnetMode.RELEASED, 0.01, 0.0))
+        cmd = jump.update(Observation(t, tuple(q), (0.0,) * 6, feet))
+        q = np.array(cmd.joint_target_rad)
+        if jump.phase is Phase.LIFT and t_lift is None:
+            t_lift = t
+        elif jump.phase is not Phase.LIFT:
+            break
+        t += 0.02
+    assert t_lift is not None and jump.phase is Phase.TRANSFER, jump.phase
+    return jump, t - t_lift, q
+
+
+def test_a_lift_beyond_the_stretched_arms_reach_ends_where_it_can_go():
+    # the 6 cm lift pose with the lift-off's orientation is out of this arm's reach: the IK
+    # run to convergence from every seed stays more than the 4 mm a segment ends within
+    ik = ArmIK()
+    q0 = np.array(_STRETCHED_LIFT_OFF)
+    lift_off = ik.kin.swing_in_base(q0, Foot.FRONT)
+    full = _offset(lift_off, 0.06)
+    for seed in IK_SEEDS:
+        assert not ik.reach(q0 + seed, Foot.FRONT, full).reachable
+    # main's lift waited out its 12 s timeout 39 mm up, 3.0 mm off its reference; it now goes
+    # as high as the arm reaches on the lift line and ends there
+    jump, duration, q = _lift_run(ik, q0)
+    assert duration < 3.0, duration
+    assert duration < jump.cfg.segment_timeout_s / 4
+    # measured by forward kinematics: up along the lift-off's normal, on its line, unturned
+    end = ik.kin.swing_in_base(q, Foot.FRONT)
+    d = end[:3, 3] - lift_off[:3, 3]
+    along = float(lift_off[:3, 2] @ d)
+    across = float(np.linalg.norm(d - along * lift_off[:3, 2]))
+    _, turned = pose_error(end, lift_off)
+    assert 0.03 < along < 0.06 and across < 0.004 and turned < 0.03, (along, across, turned)
+
+
+def test_a_lift_within_reach_goes_its_full_height():
+    ik = ArmIK()
+    q0 = np.array(home_arm(), float)
+    lift_off = ik.kin.swing_in_base(q0, Foot.FRONT)
+    jump, duration, q = _lift_run(ik, q0)
+    end = ik.kin.swing_in_base(q, Foot.FRONT)
+    d = end[:3, 3] - lift_off[:3, 3]
+    along = float(lift_off[:3, 2] @ d)
+    assert along == pytest.approx(jump.cfg.lift_m, abs=0.004)
+    assert duration < 2.0

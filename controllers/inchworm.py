@@ -3,8 +3,9 @@
 Given a `planners.jump.JumpPlan` (poses in the perception frame), the controller drives to the
 convenient pose P_conv, then for every step: clamps the base foot (touched) and waits until its
 adhesion is confirmed (gap at contact and contact force present), releases the swinging foot,
-lifts it with mink differential IK in the loop (`controllers.arm_ik`), carries it above the
-target, descends along the target's normal, touches down, and confirms the new adhesion before
+lifts it with mink differential IK in the loop (`controllers.arm_ik`) along the lift-off's
+normal (`lift_m`, or as high on that line as the arm reaches: `_lift_height`), carries it above
+the target, descends along the target's normal, touches down, and confirms the new adhesion before
 the next step may release anything. After the last step both arrays go untouched and the
 arm returns to the mobile pose.
 

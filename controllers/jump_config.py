@@ -24,7 +24,7 @@ class JumpConfig:
     press_m: float = 0.004  # after contact the foot is pressed this far into the surface
     untouch_wait_s: float = 0.3
     release_wait_s: float = 0.7
-    lift_m: float = 0.06
+    lift_m: float = 0.06  # or less where the stretched arm cannot reach it (`_lift_height`)
     approach_m: float = APPROACH_M
     clearance_m: float = 0.07  # the transfer ends this far out along the target's normal
     min_transfer_m: float = 0.02  # or, where the descent line is shorter, as low as this

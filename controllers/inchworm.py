@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.arm_ik import ArmIK
+from controllers.arm_ik import ArmIK, pose_error
 from controllers.descent_line import LinePoint
 from controllers.hardware import Command, MagnetMode, Observation
 from controllers.jump_config import JumpConfig, Phase
@@ -47,7 +47,7 @@ from controllers.jump_paths import CarryPaths
 from controllers.jump_recovery import JumpRecovery
 from controllers.jump_swing import SwingMotion
 from controllers.kinematics import ArmKinematics, Foot, home_arm, invert
-from controllers.poses import _offset, _onto_plane
+from controllers.poses import _interp, _offset, _onto_plane
 from controllers.reach import IKReach
 from controllers.robot import RobotGeometry
 from controllers.steel_clearance import KnownSteel
@@ -274,32 +274,54 @@ class InchwormJump(SwingMotion, CarryPaths, JumpRecovery):
         return self._cmd()
 
     def _lift_height(self) -> float:
-        """How far [m] the lift goes up along the lift-off's normal: `lift_m`, or where the IK
-        cannot reach that with the lift-off's orientation, the highest of `lift_m` times 5/6,
-        4/6, .. 1/6 it reaches within `track_lag_m` / `track_lag_rad` (`ArmIK.reach` from the
-        lift-off joints); none: `lift_m` as before.
+        """How far [m] the lift goes up along the lift-off's normal: `lift_m`, or where the
+        lift's tracking (`_track`'s, run here ahead on the arm's model: the lift moves the
+        commanded joints only) does not end there, the highest of `lift_m` times 5/6 .. 1/6
+        whose tracking ends; none: `lift_m` as before.
 
-        A lift's end pose beyond the arm's reach is never reached, its segment waits out
+        A lift's end pose the tracking never reaches makes its segment wait out
         `segment_timeout_s`: jump-random 935298437's step-3 lift, the rear foot off the slab
         with the front clamped on a steep wall and the arm stretched, got 39 of its 60 mm up
-        and settled 3.0 mm and 0.5 deg off its reference (over the 3 mm tracking lag, so the
-        reference stayed there 12 s); the IK run to convergence from 62 starts gets no nearer
-        than 6.4 mm and 0.05 rad to the 60 mm pose, 2.0 mm to the 41 mm one (the posture
-        weight, the speed limit and gravity play no part: the lag is the IK's own model's).
+        and settled 3.0 mm and 0.5 deg off its reference beside a singular pose (one singular
+        value of the task Jacobian 2.5e-4; over the 3 mm tracking lag, so the reference stayed
+        there 12 s); the IK run to convergence from 62 starts gets no nearer than 6.4 mm and
+        0.05 rad to the 60 mm pose. The posture weight, the speed limit and gravity play no
+        part (without the posture task or at 5 rad/s the IK settles as far off; the lag is the
+        IK's own model's). A pose the offline IK reaches is not enough: 456021552's lift
+        settles the same way 18 mm up on the way to a 20 mm pose `ArmIK.reach` reaches.
         """
         cfg = self.cfg
         for k in range(6, 0, -1):
             h = cfg.lift_m * k / 6
-            r = self.ik.reach(
-                self._q,
-                self.swing.other,
-                _offset(self._lift_off, h),
-                tolerance_m=cfg.track_lag_m,
-                tolerance_rad=cfg.track_lag_rad,
-            )
-            if r.reachable:
+            if self._lift_ends(_offset(self._lift_off, h)):
                 return h
         return cfg.lift_m
+
+    def _lift_ends(self, goal: np.ndarray, stall_s: float = 1.0) -> bool:
+        """True if `_track`'s segment from the current joints to `goal` (base frame) ends, run
+        on the arm's model; False once its reference has not moved on for `stall_s` [s] or
+        after `segment_timeout_s`. Nothing of the jump's state changes (the IK's steps are not
+        counted as control ticks)."""
+        cfg = self.cfg
+        q = np.asarray(self._q, float).copy()
+        start = self._swing_in_base(q)
+        dp, dr = pose_error(start, goal)
+        duration = max(dp / cfg.cart_speed_m_s, dr / cfg.rot_speed_rad_s, 0.2)
+        progress, still = 0.0, 0
+        for _ in range(int(cfg.segment_timeout_s / self.dt)):
+            lag_p, lag_r = pose_error(self._swing_in_base(q), _interp(start, goal, progress))
+            if lag_p < cfg.track_lag_m and lag_r < cfg.track_lag_rad:
+                progress, still = min(1.0, progress + self.dt / duration), 0
+            else:
+                still += 1
+                if still * self.dt >= stall_s:
+                    return False
+            reference = _interp(start, goal, progress)
+            q = self.ik.step(q, self.swing.other, reference, self.dt, self.ik.limits)
+            dp, dr = pose_error(self._swing_in_base(q), goal)
+            if progress >= 1.0 and dp < 0.004 and dr < 0.03:
+                return True
+        return False
 
     def _flat_joints(self) -> np.ndarray:
         """Joints with the last-landed foot flat beside the other: same plane, yaw kept."""

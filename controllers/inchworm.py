@@ -47,7 +47,7 @@ from controllers.jump_paths import CarryPaths
 from controllers.jump_recovery import JumpRecovery
 from controllers.jump_swing import SwingMotion
 from controllers.kinematics import ArmKinematics, Foot, home_arm, invert
-from controllers.poses import _interp, _offset, _onto_plane
+from controllers.poses import _offset, _onto_plane
 from controllers.reach import IKReach
 from controllers.robot import RobotGeometry
 from controllers.steel_clearance import KnownSteel
@@ -306,20 +306,14 @@ class InchwormJump(SwingMotion, CarryPaths, JumpRecovery):
         q = np.asarray(self._q, float).copy()
         start = self._swing_in_base(q)
         dp, dr = pose_error(start, goal)
-        duration = max(dp / cfg.cart_speed_m_s, dr / cfg.rot_speed_rad_s, 0.2)
+        segment = (start, goal, max(dp / cfg.cart_speed_m_s, dr / cfg.rot_speed_rad_s, 0.2))
         progress, still = 0.0, 0
         for _ in range(int(cfg.segment_timeout_s / self.dt)):
-            lag_p, lag_r = pose_error(self._swing_in_base(q), _interp(start, goal, progress))
-            if lag_p < cfg.track_lag_m and lag_r < cfg.track_lag_rad:
-                progress, still = min(1.0, progress + self.dt / duration), 0
-            else:
-                still += 1
-                if still * self.dt >= stall_s:
-                    return False
-            reference = _interp(start, goal, progress)
-            q = self.ik.step(q, self.swing.other, reference, self.dt, self.ik.limits)
-            dp, dr = pose_error(self._swing_in_base(q), goal)
-            if progress >= 1.0 and dp < 0.004 and dr < 0.03:
+            q, progress, moved, reached = self._tracked(q, progress, segment, self.ik.limits)
+            still = 0 if moved else still + 1
+            if still * self.dt >= stall_s:
+                return False
+            if reached:
                 return True
         return False
 

@@ -136,22 +136,29 @@ class SwingMotion:
         self._t0 = obs.time_s
 
     def _track(self, obs: Observation) -> bool:
-        """One IK tick along the current segment; True once the end pose is reached.
+        """One IK tick along the current segment; True once the end pose is reached."""
+        self._q, self._progress, _, reached = self._tracked(self._q, self._progress, self._segment)
+        return reached
+
+    def _tracked(self, q: np.ndarray, progress: float, segment: tuple, limits: list | None = None):
+        """One IK tick of `segment` (start, goal, duration [s]; base frame) from joints `q` at
+        `progress` (0..1): (joints, progress, whether the reference moved on, whether the end
+        pose is reached). `limits` as `ArmIK.step`'s (None: a control tick's, timed).
 
         The reference pose moves on by one tick's share of the segment only while the IK is
         within `track_lag_m` / `track_lag_rad` of it, so the foot follows the segment's line
         and keeps its orientation even where the joints' speed limit slows it down.
         """
-        start, goal, duration = self._segment
+        start, goal, duration = segment
         cfg = self.cfg
-        here = self._swing_in_base(self._q)
-        lag_p, lag_r = pose_error(here, _interp(start, goal, self._progress))
-        if lag_p < cfg.track_lag_m and lag_r < cfg.track_lag_rad:
-            self._progress = min(1.0, self._progress + self.dt / duration)
-        reference = _interp(start, goal, self._progress)
-        self._q = self.ik.step(self._q, self.swing.other, reference, self.dt)
-        dp, dr = pose_error(self._swing_in_base(self._q), goal)
-        return self._progress >= 1.0 and dp < 0.004 and dr < 0.03
+        lag_p, lag_r = pose_error(self._swing_in_base(q), _interp(start, goal, progress))
+        moved = lag_p < cfg.track_lag_m and lag_r < cfg.track_lag_rad
+        if moved:
+            progress = min(1.0, progress + self.dt / duration)
+        reference = _interp(start, goal, progress)
+        q = self.ik.step(q, self.swing.other, reference, self.dt, limits)
+        dp, dr = pose_error(self._swing_in_base(q), goal)
+        return q, progress, moved, progress >= 1.0 and dp < 0.004 and dr < 0.03
 
     def _line_path(self, low_m: float, high_m: float, speed_m_s: float) -> list[tuple]:
         """The legs of `_line` whose lower end lies in [low_m, high_m) [m above the face], as

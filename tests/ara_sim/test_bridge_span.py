@@ -34,6 +34,7 @@ from planners.jump import JumpPlan, Step
 from planners.surfaces import FOOT_LENGTH_M, FOOT_WIDTH_M, Surface, foot_pose
 from scenes.bridge import BridgeParams, build_bridge
 from tests.controllers.test_pivot import _bent_in_line
+from tests.planners.feet_replay import pivot_feet
 
 
 def test_bridge_span_is_registered():
@@ -523,12 +524,7 @@ def test_every_drive_of_seed_8s_first_part_starts_with_both_feet_on_its_members_
             feet[other] = a.goal - SPACING_M * a.direction
             drives += 1
         else:
-            other = "rear" if a.base == "front" else "front"
-            rel = feet[other] - feet[a.base]
-            ca, sa = np.cos(a.angle_rad), np.sin(a.angle_rad)
-            feet[other] = feet[a.base] + np.array(
-                [ca * rel[0] - sa * rel[1], sa * rel[0] + ca * rel[1]]
-            )
+            pivot_feet(feet, a)
     assert drives >= 20
 
 

@@ -17,6 +17,7 @@ from ara_sim.sim_backend import SimBackend, SimConfig
 from planners.inspection import Drive
 from scenes.catalog import build_scene
 from scenes.flat_bars import layout
+from tests.planners.feet_replay import pivot_feet
 
 # (shape, seed) runs that must inspect their whole layout; see the closing note for the sweep.
 # inspect-i seed 2 fell off a flange before the magnets levelled on the step's own contacts;
@@ -110,12 +111,7 @@ def _replayed_poses(plan, step_m=0.01):
                 feet[other] = feet[a.lead] - SPAN_M * a.direction
                 poses.append((feet["front"].copy(), feet["rear"].copy()))
         else:
-            other = "rear" if a.base == "front" else "front"
-            rel = feet[other] - feet[a.base]
-            c, s = math.cos(a.angle_rad), math.sin(a.angle_rad)
-            feet[other] = feet[a.base] + np.array(
-                [c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]]
-            )
+            pivot_feet(feet, a)
             poses.append((feet["front"].copy(), feet["rear"].copy()))
     return poses
 

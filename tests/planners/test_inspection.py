@@ -18,6 +18,7 @@ from planners.inspection import Drive, aim_landing, legs_from_route, plan_inspec
 from planners.route import inspection_route
 from scenes.catalog import build_scene
 from scenes.flat_bars import layout
+from tests.planners.feet_replay import pivot_feet
 
 FOOT_L, FOOT_W, SPAN = 0.21, 0.19, 0.5
 
@@ -70,12 +71,7 @@ def _replay(plan, front=(0.0, 0.0), rear=(-SPAN, 0.0)):
             feet[a.lead] = a.origin + a.stop_at * a.direction
             feet[other] = feet[a.lead] - SPAN * a.direction
         else:
-            other = "rear" if a.base == "front" else "front"
-            rel = feet[other] - feet[a.base]
-            c, s = math.cos(a.angle_rad), math.sin(a.angle_rad)
-            feet[other] = feet[a.base] + np.array(
-                [c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]]
-            )
+            pivot_feet(feet, a)
             assert abs(a.angle_rad) <= 2.85
         states.append(dict(feet))
     return states
